@@ -153,6 +153,11 @@ class PlanError(AnimotionError):
     """A plan file cannot be read (wrong format version, corrupt, not a plan)."""
 
 
+class OutputError(AnimotionError):
+    """An output file that may not or cannot be written: not a regular file, a
+    symbolic link, a source, or in a missing or read-only folder (exit 2)."""
+
+
 class CommandError(AnimotionError):
     """A runtime command names something the plan does not have."""
 

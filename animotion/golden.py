@@ -40,6 +40,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from animotion.diagnostics import AnimotionError, Diagnostic, SourceError, format_text
+from animotion.files import check_output, write_atomic
 
 SUITES = ("render", "lint", "plan")
 DEFAULT_TOLERANCE = 1e-6
@@ -349,7 +350,9 @@ def produce(case: Case) -> str:
 
 
 def run_case(case: Case, *, update: bool = False) -> Outcome:
-    """Run one case: compare with its expected file, or (update) rewrite it."""
+    """Run one case: compare with its expected file, or (update) rewrite it.
+
+    OutputError when (update) the expected file may not or cannot be written."""
     try:
         got = produce(case)
     except SourceError as e:
@@ -357,9 +360,10 @@ def run_case(case: Case, *, update: bool = False) -> Outcome:
     except AnimotionError as e:
         return Outcome(case, False, f"  {e}")
     if update:
+        check_output(case.expected)  # a regular file or nothing, never read or written through a link
         old = case.expected.read_text(encoding="utf-8") if case.expected.exists() else None
         if old != got:
-            case.expected.write_text(got, encoding="utf-8")
+            write_atomic(case.expected, got)
             return Outcome(case, True, updated=True)
         return Outcome(case, True)
     if not case.expected.exists():

@@ -6,7 +6,7 @@ from typing import IO
 
 import numpy as np
 
-from animotion.files import atomic_path
+from animotion.files import atomic_open, atomic_path
 
 from .engine import Render
 
@@ -33,13 +33,13 @@ def write_csv_file(render: Render, path: str | Path, decimals: int = 9) -> None:
 
 def write_npz(render: Render, path: str | Path) -> None:
     extra = {} if render.activations is None else {"activations": render.activations}
-    with atomic_path(path) as tmp:
-        _savez(tmp, render, extra)
+    with atomic_open(path, "wb") as f:  # a file object: given a name, numpy would append ".npz" to it
+        _savez(f, render, extra)
 
 
-def _savez(path: str, render: Render, extra: dict) -> None:
+def _savez(f: IO[bytes], render: Render, extra: dict) -> None:
     np.savez_compressed(
-        path,
+        f,
         t=render.times,
         values=render.values,
         dof_names=np.array(render.dof_names),

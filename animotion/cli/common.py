@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from animotion.diagnostics import AnimotionError, SourceError
+from animotion.diagnostics import AnimotionError, OutputError, SourceError
 
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
 
@@ -22,12 +22,18 @@ def run_guarded(cli: click.Group, argv: list[str] | None) -> int:
     except click.UsageError as e:
         e.show()
         return EXIT_USAGE
-    except click.Abort:
+    except click.Abort as e:
+        if isinstance(e.__cause__, KeyboardInterrupt):  # click turns Ctrl-C into Abort
+            click.echo("interrupted", err=True)
+            return 130
         click.echo("aborted", err=True)
         return EXIT_FINDINGS
     except SourceError as e:
         click.echo(e.render(), err=True, nl=False)
         return EXIT_FINDINGS
+    except OutputError as e:  # the output's place, not the program: like a usage error
+        click.echo(f"animotion: error: {e}", err=True)
+        return EXIT_USAGE
     except AnimotionError as e:
         click.echo(f"animotion: error: {e}", err=True)
         return EXIT_FINDINGS

@@ -18,8 +18,10 @@ def command(paths: tuple[str, ...], update: bool, quiet: bool) -> None:
     """Run golden cases: render traces, lint output and plan dumps against their expected files.
 
     PATH is a case file or a folder searched for render/, lint/ and plan/ cases
-    (default: tests/golden). Exit 1 when any case differs.
+    (default: tests/golden). Exit 1 when any case differs, 2 when --update
+    cannot write an expected file (a link, not a regular file, a read-only folder).
     """
+    from animotion.diagnostics import OutputError
     from animotion.golden import CaseError, discover, run_case
 
     roots = list(paths) or [str(DEFAULT_ROOT)]
@@ -32,13 +34,18 @@ def command(paths: tuple[str, ...], update: bool, quiet: bool) -> None:
         click.echo(f"animotion test: no golden cases under {', '.join(roots)}"
                    " (cases live in render/, lint/ or plan/ folders)", err=True)
         exit_with(EXIT_USAGE)
-    failed = updated = 0
+    failed = updated = unwritable = 0
     for case in cases:
         try:
             outcome = run_case(case, update=update)
         except CaseError as e:
             click.echo(f"ERROR {case.name}: {e}")
             failed += 1
+            continue
+        except OutputError as e:  # this expected file stays as it was; the other cases still run
+            click.echo(f"ERROR {case.name}: {e}")
+            failed += 1
+            unwritable += 1
             continue
         if outcome.updated:
             updated += 1
@@ -54,4 +61,4 @@ def command(paths: tuple[str, ...], update: bool, quiet: bool) -> None:
     if update:
         summary += f", {updated} updated" + (" — read every updated file before you commit it" if updated else "")
     click.echo(summary)
-    exit_with(EXIT_FINDINGS if failed else EXIT_OK)
+    exit_with(EXIT_USAGE if unwritable else EXIT_FINDINGS if failed else EXIT_OK)
