@@ -1,6 +1,8 @@
 """The one writer of output files: plans, renders, plots, golden files.
 
-Every output goes through it, so that writing never destroys what it replaces:
+Every output goes through it, so that writing never destroys what it replaces
+(a live log, which others follow as it grows, is the one exception to
+atomicity: `open_live`):
 
 - it is atomic: the data goes to a temporary file beside the output, renamed
   over it only once complete (and flushed to disk); an error or Ctrl-C half
@@ -99,6 +101,29 @@ def write_atomic(output: str | os.PathLike, data: str | bytes, *, encoding: str 
     else:
         with atomic_open(output, "w", encoding=encoding, newline="") as f:
             f.write(data)
+
+
+def open_live(output: str | os.PathLike, *, encoding: str = "utf-8") -> IO[str]:
+    """A line-buffered text file for a record that others follow while it grows (the
+    simulated robot's command log), so it is written in place rather than atomically.
+    It is checked like every output (a regular file or nothing, never a link, a FIFO
+    or a device, in a folder that exists and takes files); a replaced log keeps its mode."""
+    out = Path(output)
+    _existing(out)
+    flags = os.O_WRONLY | os.O_CREAT | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOFOLLOW", 0) | os.O_NONBLOCK
+    try:
+        fd = os.open(out, flags, 0o666)  # non-blocking: a FIFO that appeared meanwhile must not hang us
+    except OSError as e:
+        raise _folder_error(out, e) from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OutputError(f"{out} is not a regular file: an output only ever replaces a regular file")
+        os.set_blocking(fd, True)
+        os.ftruncate(fd, 0)
+        return os.fdopen(fd, "w", buffering=1, encoding=encoding, newline="")
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 # ---------------------------------------------------------------- internals

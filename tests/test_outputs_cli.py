@@ -228,3 +228,19 @@ def _size(path: Path) -> int:
         return path.stat().st_size
     except FileNotFoundError:  # the guard's probe comes and goes
         return 0
+
+
+def test_run_log_is_checked_like_every_output(tmp_path):
+    run = ["run", "pet.act", "--behaviour", "HAPPY", "--duration", "0.3", "--log"]
+    victim = tmp_path / "victim.act"
+    victim.write_text("# mine\n")
+    (tmp_path / "cmds.csv").symlink_to(victim.name)
+    assert_plain_error(cli(*run, "cmds.csv", cwd=tmp_path), "cmds.csv", "symbolic link")
+    assert victim.read_text() == "# mine\n"
+    assert_plain_error(cli(*run, "no/cmds.csv", cwd=tmp_path), "there is no folder no")
+    log = tmp_path / "old.csv"
+    log.write_text("an old log\n")
+    log.chmod(0o640)
+    r = cli(*run, str(log), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert log.read_text().startswith("t,event,") and stat.S_IMODE(log.stat().st_mode) == 0o640

@@ -52,6 +52,10 @@ def resolve_rig(plan, rig_path: str | None, driver: str | None, port: str | None
     else:
         rig = default_rig(plan)
     rig = rig.with_overrides(port=port, log=log_path)
+    if rig.driver == "sim" and rig.log:
+        from animotion.files import check_output
+
+        check_output(rig.log)  # before the robot moves: a log that cannot be written is exit 2
     if rig.driver != "sim" and not rig.port:
         raise click.UsageError(f"the {rig.driver} driver needs a port: --port URL or `port` in the rig")
     return rig

@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from animotion.files import open_live
+
 from .base import Driver
 
 
@@ -34,7 +36,7 @@ class SimDriver(Driver):
 
     def start_up(self) -> None:
         if self.log_path and self._log is None:
-            self._log = open(self.log_path, "w", buffering=1, encoding="utf-8")
+            self._log = open_live(self.log_path)
             self._log.write("t,event," + ",".join(self.rig.names) + "\n")
 
     def encode_frame(self, dev: np.ndarray, rate: np.ndarray) -> bytes:
