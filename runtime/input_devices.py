@@ -10,7 +10,8 @@
 - `KeyboardController` — a terminal: WASD gaze, IJKL drive, 1–9 faces,
   shift+1–9 moods, space stop, r reset, x kill, q quit.
 
-All are non-blocking: `poll()` takes what has arrived and returns the state.
+All are non-blocking: `poll()` takes what has arrived and returns the state;
+`take_report()` says what the controller refused since it was last asked.
 """
 from __future__ import annotations
 
@@ -39,22 +40,37 @@ def _valid_button(name: str) -> bool:
 
 
 class LineDecoder:
-    """The serial line protocol, fed bytes in any chunking; bad lines are counted, not fatal."""
+    """The serial line protocol, fed bytes in any chunking. Bad lines are counted, not
+    fatal; a line longer than MAX_LINE bytes (its `\r\n` aside) is refused whole, even
+    when it ends in a later read, and decoding resumes after its newline."""
 
     MAX_LINE = 256
 
     def __init__(self) -> None:
         self.state = _State()
-        self.bad_lines = 0
+        self.bad_lines = 0  # every line refused, too long ones included
+        self.long_lines = 0
         self._buf = b""
+        self._skipping = False  # inside a line already refused as too long
 
     def feed(self, data: bytes) -> None:
         self._buf += data
         *lines, self._buf = self._buf.split(b"\n")
-        if len(self._buf) > self.MAX_LINE:  # a line that never ends is noise
-            self._buf, self.bad_lines = b"", self.bad_lines + 1
         for raw in lines:
-            self._line(raw.strip(b"\r \t"))
+            if self._skipping:  # the end of the refused line
+                self._skipping = False
+            elif len(raw.removesuffix(b"\r")) > self.MAX_LINE:
+                self._refuse_long()
+            else:
+                self._line(raw.strip(b"\r \t"))
+        if len(self._buf) > self.MAX_LINE:  # too long already, and not ended yet
+            if not self._skipping:
+                self._refuse_long()
+            self._buf, self._skipping = b"", True
+
+    def _refuse_long(self) -> None:
+        self.long_lines += 1
+        self.bad_lines += 1
 
     def _line(self, raw: bytes) -> None:
         if not raw or raw.startswith(b"#"):
@@ -82,6 +98,16 @@ class SerialController:
 
         self.port = serial.serial_for_url(url, baudrate=baud, timeout=0)
         self.decoder = LineDecoder()
+        self._reported = (0, 0)
+
+    def take_report(self) -> str | None:
+        """What was refused since the last report, for the operator; None when nothing was."""
+        d = self.decoder
+        long, bad = d.long_lines - self._reported[0], d.bad_lines - d.long_lines - self._reported[1]
+        self._reported = (d.long_lines, d.bad_lines - d.long_lines)
+        parts = ([f"{long} line{'s' * (long != 1)} over {d.MAX_LINE} bytes refused"] if long else []) + \
+                ([f"{bad} malformed line{'s' * (bad != 1)} ignored"] if bad else [])
+        return "controller: " + ", ".join(parts) if parts else None
 
     def poll(self) -> ControllerState:
         waiting = self.port.in_waiting
@@ -136,6 +162,9 @@ class JoystickController:
                 break
             self.decoder.feed(data)
         return self.decoder.state.freeze()
+
+    def take_report(self) -> str | None:
+        return None
 
     def close(self) -> None:
         os.close(self.fd)
@@ -207,6 +236,9 @@ class KeyboardController:
             data += chunk
         self.decoder.feed(data)
         return self.decoder.state.freeze()
+
+    def take_report(self) -> str | None:
+        return None
 
     def close(self) -> None:
         import termios

@@ -76,6 +76,26 @@ def test_line_decoder_survives_a_line_that_never_ends():
     assert d.state.left == [1.0, 1.0] and d.bad_lines >= 1
 
 
+def test_a_line_over_256_bytes_is_refused_and_the_next_line_applies():
+    ctl = SerialController("loop://")
+    long = b"L -1." + b"0" * 300 + b" 0"  # a valid command, only too long
+    ctl.port.write(long + b"\r\nR 0 0.5\n")
+    s = ctl.poll()
+    assert s.left == (0.0, 0.0) and s.right == (0.0, 0.5)
+    assert (ctl.decoder.long_lines, ctl.decoder.bad_lines) == (1, 1)
+    assert ctl.take_report() == "controller: 1 line over 256 bytes refused" and ctl.take_report() is None
+    # split across reads: refused once, and its tail is not taken for a new line
+    ctl.port.write(long[:200])
+    ctl.poll()
+    ctl.port.write(long[200:290])
+    ctl.poll()
+    ctl.port.write(long[290:] + b"\nL 0.25 0.25\n")
+    assert ctl.poll().left == (0.25, 0.25) and ctl.decoder.long_lines == 2 and ctl.decoder.bad_lines == 2
+    ctl.port.write(b"L 0.5 " + b" " * (256 - 7) + b"1\n")  # exactly 256 bytes: a line like any other
+    assert ctl.poll().left == (0.5, 1.0) and ctl.decoder.long_lines == 2
+    ctl.close()
+
+
 def test_joystick_events_through_a_fifo(tmp_path):
     fifo = tmp_path / "js0"
     os.mkfifo(fifo)

@@ -49,3 +49,34 @@ def test_puppet_with_a_bad_input_is_a_usage_error():
     r = subprocess.run([sys.executable, "-m", "animotion", "puppet", "pet.act", "--input", "keyboard"],
                        cwd=ROOT, capture_output=True, text=True, timeout=30, stdin=subprocess.DEVNULL)
     assert r.returncode == 2 and "needs a terminal" in r.stderr
+
+
+def test_puppet_refuses_a_controller_line_over_256_bytes_and_reports_it(tmp_path):
+    master, slave = os.openpty()
+    log = tmp_path / "cmds.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "animotion", "puppet", "pet.act", "--input", f"serial:{os.ttyname(slave)}",
+         "--behaviour", "ALIVE", "--log", str(log), "--duration", "20"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        deadline = time.monotonic() + 20
+        while not log.exists() or log.stat().st_size < 2000:  # motor frames flowing
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.1)
+        # gaze far left, but 306 bytes long: refused; the drive on the next line applies
+        os.write(master, b"L -1." + b"0" * 300 + b" 0\nR 0 0.5\n")
+        time.sleep(1.5)
+        os.write(master, b"P quit\n")
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+        os.close(slave)
+    assert proc.returncode == 0, err
+    assert "controller: 1 line over 256 bytes refused" in err and "Traceback" not in err
+    rows = [r for r in csv.DictReader(open(log)) if r["event"] != "final"]
+    yaw = [float(r["HEADYAW"]) for r in rows]
+    assert max(float(r["LEFTWHEEL"]) for r in rows) > 0  # the line after it was read
+    assert min(yaw) > yaw[0] - 0.1 * abs(yaw[0] or 1)  # the head never turned to the refused gaze

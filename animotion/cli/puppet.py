@@ -85,11 +85,18 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
                 runtime.command(cmd)
             return True
 
+        def report_refused() -> None:
+            refused = controller.take_report()
+            if refused:
+                click.echo(refused, err=True)
+
         def each_second() -> None:
             click.echo("behaviours: " + (", ".join(runtime.current_behaviours()) or "(rest)"))
+            report_refused()
 
         interrupted = live_loop(runtime, motor, rate, duration=duration, until_done=False,
                                 each_frame=each_frame, each_second=each_second)
+        report_refused()
     finally:
         controller.close()
     if interrupted:
