@@ -1,4 +1,4 @@
-"""`animotion preview PATH [--behaviour NAME | --scene NAME] [--rate HZ] [--seed N] [--filter NAME] [--host H] [--port P] [--no-open]`
+"""`animotion preview PATH [--behaviour NAME | --scene NAME] [--rate HZ] [--seed N] [--filter NAME] [--host H] [--port P] [--allow-origin URL] [--no-open]`
 
 A local web page: the robot drawn live, the curves of its DOFs over the last
 10 s, and puppet controls (behaviour buttons, gaze and drive pads, rest,
@@ -39,11 +39,15 @@ def _open_browser(url: str) -> None:
 @click.option("--filter", "filter_name", metavar="NAME", help="Start with this global motion filter.")
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to listen on (loopback by default).")
 @click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True, help="Port (0: pick a free one).")
+@click.option("--allow-origin", "allow_origins", multiple=True, metavar="ORIGIN",
+              help="Also answer pages at this origin, e.g. http://robot.local:8765 (repeatable). Off loopback "
+                   "without it, every request needs the token in the printed URL.")
 @click.option("--no-open", is_flag=True, help="Do not open a web browser; just print the URL.")
 @click.option("--verbose", is_flag=True, help="Log every HTTP request to stderr.")
 def command(path: str, behaviour: str | None, scene: str | None, rate: float, seed: int, filter_name: str | None,
-            host: str, port: int, no_open: bool, verbose: bool) -> None:
+            host: str, port: int, allow_origins: tuple[str, ...], no_open: bool, verbose: bool) -> None:
     """Preview PATH live in a web browser: the robot, its curves, puppet controls."""
+    from animotion.preview.access import OriginError, parse_origin
     from animotion.preview.server import MAX_RATE, PreviewServer
 
     if behaviour is not None and scene is not None:
@@ -51,10 +55,16 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
     if not 0 < rate <= MAX_RATE:
         raise click.UsageError(f"--rate must be in (0, {MAX_RATE:g}] Hz")
 
+    for origin in allow_origins:
+        try:
+            parse_origin(origin)
+        except OriginError as e:
+            raise click.UsageError(f"--allow-origin {e}") from None
+
     plan, _ = load_program(path)
     try:
         server = PreviewServer(plan, source=path, rate=rate, seed=seed, behaviour=behaviour, scene=scene,
-                               filter=filter_name, host=host, port=port, verbose=verbose)
+                               filter=filter_name, host=host, port=port, allow_origins=allow_origins, verbose=verbose)
     except OSError as e:
         raise AnimotionError(f"cannot listen on {host}:{port}: {e.strerror or e}") from None
 
@@ -67,11 +77,15 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
     try:
         server.start()
         playing = f" playing {scene or behaviour}" if (scene or behaviour) else ""
-        click.echo(f"preview of {path}{playing} at {server.url}  (Ctrl-C stops)")
-        if not server.loopback:
-            click.echo(f"warning: listening on {host}: anyone who can reach it can puppeteer the robot", err=True)
+        click.echo(f"preview of {path}{playing} at {server.page_url}  (Ctrl-C stops)")
+        if server.access.token:
+            click.echo(f"listening on {host}: every request needs the token in that URL"
+                       " (on another machine, put this one's name in place of the address)", err=True)
+        elif not server.loopback:
+            click.echo(f"warning: listening on {host}: anyone who reaches it as {', '.join(allow_origins)}"
+                       " can puppeteer the robot", err=True)
         if not no_open:
-            _open_browser(server.url)
+            _open_browser(server.page_url)
         while server.alive:
             stopped.wait(0.25)
         if server.session.failure:

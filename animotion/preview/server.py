@@ -10,9 +10,9 @@ Three threads share one `Runtime` under one lock:
 * the caller's thread, which starts and stops both.
 
 Bad requests get a 4xx with a JSON ``{"error": ...}`` and never a traceback.
-The server binds to loopback by default and, while it does, also refuses
-requests whose Host header is not a loopback name (DNS rebinding) and
-cross-origin or non-JSON POSTs (so another web page cannot puppeteer it).
+The server binds to loopback by default; `access.Access` decides which
+requests it answers (no DNS rebinding, no other web page puppeteering it, a
+token off loopback), and non-JSON POSTs are refused.
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ import time
 from collections import deque
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 from urllib.parse import urlsplit
 
 import numpy as np
@@ -35,6 +35,8 @@ from animotion.runtime import commands as C
 from animotion.runtime.engine import Runtime
 from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.puppet import PuppetMap
+
+from .access import WILDCARDS, Access, OriginError
 
 STATIC = Path(__file__).with_name("static")
 PAGES = {  # URL path -> (file in static/, content type); nothing else is served from disk
@@ -52,7 +54,6 @@ HISTORY = 10.0  # seconds of curves the page keeps
 KEEPALIVE = 5.0  # seconds between comments on an idle stream (detects closed tabs)
 MAX_LAG = 0.25  # seconds behind schedule after which the clock resyncs instead of bursting
 REQUEST_TIMEOUT = 10.0  # seconds a client may take to send a request / read a write
-LOOPBACK_NAMES = {"localhost", "127.0.0.1", "::1"}
 SECURITY_HEADERS = {
     # everything is served from here: no CDN, no inline script
     "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'",
@@ -392,29 +393,31 @@ class _Handler(BaseHTTPRequestHandler):
             pass
 
     # -- guards
-    def _host_ok(self) -> bool:
+    def _refusal(self, query: str) -> str | None:
+        """Why this request is not answered (403), or None."""
         preview = self.server.preview
-        if not preview.loopback:
-            return True  # bound to a network address on purpose: any Host
-        host = self.headers.get("Host", "")
-        try:
-            name = urlsplit("//" + host).hostname or ""
-        except ValueError:
-            return False
-        return name in LOOPBACK_NAMES or name == preview.host
-
-    def _origin_ok(self) -> bool:
-        origin = self.headers.get("Origin")
-        return origin is None or origin == f"http://{self.headers.get('Host', '')}"
+        access = preview.access
+        if not access.host_ok(self.headers.get("Host")):
+            if preview.loopback:
+                return "this preview answers to localhost only"
+            return "this preview answers only to the names of its --allow-origin"
+        if not access.token_ok(query, self.headers.get("Cookie")):
+            return "this preview needs the token it printed at start: open the URL it printed (…/?token=…)"
+        return None
 
     # -- GET
     def do_GET(self) -> None:  # noqa: N802 - the stdlib's name
-        path = urlsplit(self.path).path
-        if not self._host_ok():
-            return self._error(403, "this preview answers to localhost only")
+        url = urlsplit(self.path)
+        path = url.path
+        refused = self._refusal(url.query)
+        if refused:
+            return self._error(403, refused)
         preview = self.server.preview
         if path in PAGES:
             name, ctype = PAGES[path]
+            if preview.access.token_in_query(url.query) and name == "index.html":
+                # keep the token in a cookie the page's own requests carry, and out of the address bar
+                return self._send(303, b"", ctype, {"Location": path, "Set-Cookie": preview.access.set_cookie()})
             return self._send(200, preview.static(name), ctype)
         if path == "/plan.json":
             return self._json(200, preview.info)
@@ -453,12 +456,14 @@ class _Handler(BaseHTTPRequestHandler):
 
     # -- POST
     def do_POST(self) -> None:  # noqa: N802
-        path = urlsplit(self.path).path
-        if not self._host_ok():
-            return self._error(403, "this preview answers to localhost only")
+        url = urlsplit(self.path)
+        path = url.path
+        refused = self._refusal(url.query)
+        if refused:
+            return self._error(403, refused)
         if path != "/command":
             return self._error(404, f"no such endpoint: POST {path}")
-        if not self._origin_ok():
+        if not self.server.preview.access.origin_ok(self.headers.get("Origin"), self.headers.get("Host")):
             return self._error(403, "commands from other web pages are refused")
         ctype = self.headers.get("Content-Type", "").split(";")[0].strip().lower()
         if ctype != "application/json":
@@ -506,25 +511,38 @@ class PreviewServer:
 
     def __init__(self, plan: Plan, *, source: str = "", rate: float = 30.0, seed: int = 0,
                  behaviour: str | None = None, scene: str | None = None, filter: str | None = None,
-                 host: str = "127.0.0.1", port: int = 0, verbose: bool = False):
+                 host: str = "127.0.0.1", port: int = 0, allow_origins: Iterable[str] = (), verbose: bool = False):
         self.session = PreviewSession(plan, rate=rate, seed=seed, behaviour=behaviour, scene=scene, filter=filter)
         self.info = plan_info(plan, source=source, rate=self.session.rate, stream_rate=self.session.stream_rate,
                               seed=seed, behaviour=behaviour, scene=scene, filter=filter)
         self.verbose = verbose
         self.host = host
-        self.loopback = _is_loopback(host)
         cls = _HTTP6Server if ":" in host else _HTTPServer
         self.httpd = cls((host, port), _Handler)  # OSError if the port is taken
         self.httpd.preview = self
         self.port = int(self.httpd.server_address[1])
+        try:
+            self.access = Access.for_server(host, self.port, allow_origins)
+        except OriginError:
+            self.httpd.server_close()
+            raise
         self._static: dict[str, bytes] = {}
         self._thread = threading.Thread(target=self.httpd.serve_forever, kwargs={"poll_interval": 0.2},
                                         name="animotion-preview-http", daemon=True)
 
     @property
     def url(self) -> str:
-        host = {"0.0.0.0": "127.0.0.1", "::": "::1"}.get(self.host, self.host)  # a wildcard bind is reachable here
+        host = WILDCARDS.get(self.host, self.host)
         return f"http://[{host}]:{self.port}/" if ":" in host else f"http://{host}:{self.port}/"
+
+    @property
+    def loopback(self) -> bool:
+        return self.access.loopback
+
+    @property
+    def page_url(self) -> str:
+        """The URL to open in a browser: `url`, with the token when one is needed."""
+        return self.access.url(self.url)
 
     def static(self, name: str) -> bytes:
         if name not in self._static:
@@ -553,14 +571,3 @@ class PreviewServer:
 
     def __exit__(self, *exc) -> None:
         self.stop()
-
-
-def _is_loopback(host: str) -> bool:
-    if host in LOOPBACK_NAMES:
-        return True
-    try:
-        import ipaddress
-
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
