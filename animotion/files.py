@@ -44,8 +44,10 @@ def check_output(output: str | os.PathLike) -> Path:
     out = Path(output)
     _existing(out)
     fd, tmp = _create_temporary(out)
-    os.close(fd)
-    os.unlink(tmp)
+    try:
+        os.close(fd)
+    finally:
+        os.unlink(tmp)
     return out
 
 

@@ -368,6 +368,8 @@ def run_case(case: Case, *, update: bool = False) -> Outcome:
         return Outcome(case, True)
     if not case.expected.exists():
         return Outcome(case, False, f"  no expected output {case.expected} yet: run `animotion test --update {case.path}` and review it")
+    if not case.expected.is_file():  # a FIFO would hang the read
+        return Outcome(case, False, f"  {case.expected} is not a regular file")
     expected = case.expected.read_text(encoding="utf-8")
     if case.suite == "render":
         spec = render_spec(case)

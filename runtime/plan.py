@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from animotion.diagnostics import PlanError
-from animotion.files import atomic_path
+from animotion.files import write_atomic
 
 from .ops import OP_INDEX, OPS
 
@@ -177,8 +177,7 @@ class Plan:
         arrays["__meta__"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)
-        with atomic_path(path) as tmp:
-            Path(tmp).write_bytes(buf.getvalue())
+        write_atomic(path, buf.getvalue())
 
     @staticmethod
     def load(path: str | Path) -> "Plan":
