@@ -58,21 +58,13 @@ def atomic_open(output: str | os.PathLike, mode: str = "w", *, encoding: str | N
     without an exception, and disappears otherwise. `mode` is "w" or "wb"."""
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open writes a new file: mode 'w' or 'wb', not {mode!r}")
-    out = Path(output)
-    old = _existing(out)
-    fd, tmp = _create_temporary(out)
-    try:
-        if mode == "w" and encoding is None:
-            encoding = "utf-8"
+    if mode == "w" and encoding is None:
+        encoding = "utf-8"
+    with _temporary(Path(output)) as (fd, _):
         with os.fdopen(fd, mode, encoding=encoding, newline=newline) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
-        _replace(tmp, out, old)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 @contextlib.contextmanager
@@ -80,19 +72,11 @@ def atomic_path(output: str | os.PathLike) -> Iterator[str]:
     """A temporary path (same folder, same suffix, so writers can sniff the format)
     for writers that open files by name; it replaces `output` on success.
     Prefer `atomic_open` where the writer takes a file object."""
-    out = Path(output)
-    old = _existing(out)
-    fd, tmp = _create_temporary(out)
-    os.close(fd)
-    try:
+    with _temporary(Path(output)) as (fd, tmp):
+        os.close(fd)
         yield tmp
         with open(tmp, "rb") as f:  # what the writer closed may still sit in the page cache
             os.fsync(f.fileno())
-        _replace(tmp, out, old)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def write_atomic(output: str | os.PathLike, data: str | bytes, *, encoding: str = "utf-8") -> None:
@@ -149,6 +133,21 @@ def _existing(out: Path) -> os.stat_result | None:
         kind = next((name for test, name in _KINDS if test(st.st_mode)), "not a regular file")
         raise OutputError(f"{out} is {kind}: an output only ever replaces a regular file")
     return st
+
+
+@contextlib.contextmanager
+def _temporary(out: Path) -> Iterator[tuple[int, str]]:
+    """(fd, path) of a new file beside `out`, renamed over it when the block succeeds
+    and removed when it fails."""
+    old = _existing(out)
+    fd, tmp = _create_temporary(out)
+    try:
+        yield fd, tmp
+        _replace(tmp, out, old)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def _create_temporary(out: Path) -> tuple[int, str]:

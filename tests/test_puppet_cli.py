@@ -9,12 +9,14 @@ from pathlib import Path
 ROOT = Path(__file__).parent.parent
 
 
-def test_puppet_over_a_serial_controller_turns_the_head_and_quits_with_wheels_stopped(tmp_path):
+def puppet_on_a_pty(tmp_path, *args: str, lines: bytes, then: bytes = b"P quit\n"):
+    """Run `puppet` with its controller on a pty: once motor frames flow, send `lines`,
+    wait 1.5 s, send `then`. Returns (exit code, stdout, stderr, the command log's rows)."""
     master, slave = os.openpty()
     log = tmp_path / "cmds.csv"
     proc = subprocess.Popen(
         [sys.executable, "-m", "animotion", "puppet", "pet.act", "--input", f"serial:{os.ttyname(slave)}",
-         "--log", str(log), "--duration", "20"],
+         *args, "--log", str(log), "--duration", "20"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
@@ -22,18 +24,23 @@ def test_puppet_over_a_serial_controller_turns_the_head_and_quits_with_wheels_st
         while not log.exists() or log.stat().st_size < 2000:  # motor frames flowing
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
             time.sleep(0.1)
-        os.write(master, b"P face1\nL -1 0\nR 0 0.5\n")  # a face, gaze far left, drive forward
+        os.write(master, lines)
         time.sleep(1.5)
-        os.write(master, b"U face1\nP quit\n")
+        os.write(master, then)
         out, err = proc.communicate(timeout=20)
     finally:
         if proc.poll() is None:
             proc.kill()
         os.close(master)
         os.close(slave)
-    assert proc.returncode == 0, err
+    return proc.returncode, out, err, list(csv.DictReader(open(log)))
+
+
+def test_puppet_over_a_serial_controller_turns_the_head_and_quits_with_wheels_stopped(tmp_path):
+    # a face, gaze far left, drive forward
+    code, out, err, rows = puppet_on_a_pty(tmp_path, lines=b"P face1\nL -1 0\nR 0 0.5\n", then=b"U face1\nP quit\n")
+    assert code == 0, err
     assert "face1:" in out and "done:" in out and "Traceback" not in err
-    rows = list(csv.DictReader(open(log)))
     yaw = [float(r["HEADYAW"]) for r in rows if r["event"] != "final"]
     wheels = [float(r["LEFTWHEEL"]) for r in rows if r["event"] != "final"]
     # the head turned toward gaze.x = 0 (device units fall with it on the sim rig) and the wheels drove
@@ -52,31 +59,12 @@ def test_puppet_with_a_bad_input_is_a_usage_error():
 
 
 def test_puppet_refuses_a_controller_line_over_256_bytes_and_reports_it(tmp_path):
-    master, slave = os.openpty()
-    log = tmp_path / "cmds.csv"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "animotion", "puppet", "pet.act", "--input", f"serial:{os.ttyname(slave)}",
-         "--behaviour", "ALIVE", "--log", str(log), "--duration", "20"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    try:
-        deadline = time.monotonic() + 20
-        while not log.exists() or log.stat().st_size < 2000:  # motor frames flowing
-            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-            time.sleep(0.1)
-        # gaze far left, but 306 bytes long: refused; the drive on the next line applies
-        os.write(master, b"L -1." + b"0" * 300 + b" 0\nR 0 0.5\n")
-        time.sleep(1.5)
-        os.write(master, b"P quit\n")
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        os.close(master)
-        os.close(slave)
-    assert proc.returncode == 0, err
+    # gaze far left, but 306 bytes long: refused; the drive on the next line applies
+    code, out, err, rows = puppet_on_a_pty(tmp_path, "--behaviour", "ALIVE",
+                                           lines=b"L -1." + b"0" * 300 + b" 0\nR 0 0.5\n")
+    assert code == 0, err
     assert "controller: 1 line over 256 bytes refused" in err and "Traceback" not in err
-    rows = [r for r in csv.DictReader(open(log)) if r["event"] != "final"]
+    rows = [r for r in rows if r["event"] != "final"]
     yaw = [float(r["HEADYAW"]) for r in rows]
     assert max(float(r["LEFTWHEEL"]) for r in rows) > 0  # the line after it was read
     assert min(yaw) > yaw[0] - 0.1 * abs(yaw[0] or 1)  # the head never turned to the refused gaze
