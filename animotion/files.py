@@ -132,6 +132,8 @@ def _existing(out: Path) -> os.stat_result | None:
     if not stat.S_ISREG(st.st_mode):
         kind = next((name for test, name in _KINDS if test(st.st_mode)), "not a regular file")
         raise OutputError(f"{out} is {kind}: an output only ever replaces a regular file")
+    if not os.access(out, os.W_OK):  # what `>` would refuse, the rename must not get around
+        raise OutputError(f"cannot write {out}: the file is read-only")
     return st
 
 

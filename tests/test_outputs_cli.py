@@ -244,3 +244,17 @@ def test_run_log_is_checked_like_every_output(tmp_path):
     r = cli(*run, str(log), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert log.read_text().startswith("t,event,") and stat.S_IMODE(log.stat().st_mode) == 0o640
+
+
+def test_a_read_only_output_is_refused_and_kept(tmp_path):
+    out = tmp_path / "keep.csv"
+    out.write_text("kept\n")
+    if subprocess.run(["chattr", "+i", str(out)], capture_output=True).returncode != 0:
+        pytest.skip("chattr +i is not available here")  # as root, chmod 0444 would not stop a write
+    try:
+        r = write_with("render", out)
+        content = out.read_text()
+    finally:
+        subprocess.run(["chattr", "-i", str(out)], check=True)
+    assert_plain_error(r, f"cannot write {out}: the file is read-only")
+    assert content == "kept\n" and leftovers(tmp_path) == []
