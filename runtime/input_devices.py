@@ -48,7 +48,7 @@ class LineDecoder:
 
     def __init__(self) -> None:
         self.state = _State()
-        self.bad_lines = 0  # every line refused, too long ones included
+        self.malformed_lines = 0
         self.long_lines = 0
         self._buf = b""
         self._skipping = False  # inside a line already refused as too long
@@ -70,7 +70,11 @@ class LineDecoder:
 
     def _refuse_long(self) -> None:
         self.long_lines += 1
-        self.bad_lines += 1
+
+    @property
+    def bad_lines(self) -> int:
+        """Every line refused, malformed or too long."""
+        return self.malformed_lines + self.long_lines
 
     def _line(self, raw: bytes) -> None:
         if not raw or raw.startswith(b"#"):
@@ -89,7 +93,7 @@ class LineDecoder:
             else:
                 raise ValueError
         except (UnicodeDecodeError, ValueError, IndexError):
-            self.bad_lines += 1
+            self.malformed_lines += 1
 
 
 class SerialController:
@@ -98,15 +102,18 @@ class SerialController:
 
         self.port = serial.serial_for_url(url, baudrate=baud, timeout=0)
         self.decoder = LineDecoder()
-        self._reported = (0, 0)
+        self._reported = (0, 0)  # (long, malformed) lines already reported
 
     def take_report(self) -> str | None:
         """What was refused since the last report, for the operator; None when nothing was."""
         d = self.decoder
-        long, bad = d.long_lines - self._reported[0], d.bad_lines - d.long_lines - self._reported[1]
-        self._reported = (d.long_lines, d.bad_lines - d.long_lines)
-        parts = ([f"{long} line{'s' * (long != 1)} over {d.MAX_LINE} bytes refused"] if long else []) + \
-                ([f"{bad} malformed line{'s' * (bad != 1)} ignored"] if bad else [])
+        long, malformed = d.long_lines - self._reported[0], d.malformed_lines - self._reported[1]
+        self._reported = (d.long_lines, d.malformed_lines)
+        parts = []
+        if long:
+            parts.append(f"{long} line{'s' * (long != 1)} over {d.MAX_LINE} bytes refused")
+        if malformed:
+            parts.append(f"{malformed} malformed line{'s' * (malformed != 1)} ignored")
         return "controller: " + ", ".join(parts) if parts else None
 
     def poll(self) -> ControllerState:

@@ -93,6 +93,9 @@ def test_a_line_over_256_bytes_is_refused_and_the_next_line_applies():
     assert ctl.poll().left == (0.25, 0.25) and ctl.decoder.long_lines == 2 and ctl.decoder.bad_lines == 2
     ctl.port.write(b"L 0.5 " + b" " * (256 - 7) + b"1\n")  # exactly 256 bytes: a line like any other
     assert ctl.poll().left == (0.5, 1.0) and ctl.decoder.long_lines == 2
+    ctl.port.write(b"L x y\n")
+    ctl.poll()
+    assert ctl.take_report() == "controller: 1 line over 256 bytes refused, 1 malformed line ignored"
     ctl.close()
 
 
