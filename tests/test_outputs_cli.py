@@ -70,6 +70,18 @@ def test_an_output_onto_a_fifo_is_refused_and_the_fifo_stays(tmp_path, name):
     assert leftovers(tmp_path) == []
 
 
+def test_an_output_onto_a_device_is_refused_and_the_device_stays(tmp_path):
+    full = tmp_path / "full.csv"
+    try:
+        os.mknod(full, stat.S_IFCHR | 0o666, os.makedev(1, 7))  # what /dev/full is, in a folder of our own
+    except PermissionError:
+        pytest.skip("creating a device node needs CAP_MKNOD")
+    r = write_with("render", full)
+    assert_plain_error(r, str(full), "character device")
+    assert stat.S_ISCHR(os.lstat(full).st_mode) and os.lstat(full).st_rdev == os.makedev(1, 7)
+    assert leftovers(tmp_path) == []
+
+
 @pytest.mark.parametrize("name", ["compile", "render", "render-npz", "plot"])
 def test_a_replaced_output_keeps_its_mode_and_a_new_one_gets_the_umasks(tmp_path, name):
     old = tmp_path / f"old{WRITERS[name][1]}"
