@@ -23,6 +23,7 @@ import contextlib
 import errno
 import os
 import secrets
+import signal
 import stat
 from pathlib import Path
 from typing import IO, Iterator
@@ -142,14 +143,36 @@ def _temporary(out: Path) -> Iterator[tuple[int, str]]:
     """(fd, path) of a new file beside `out`, renamed over it when the block succeeds
     and removed when it fails."""
     old = _existing(out)
-    fd, tmp = _create_temporary(out)
+    with _sigterm_unwinds():
+        fd, tmp = _create_temporary(out)
+        try:
+            yield fd, tmp
+            _replace(tmp, out, old)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+
+
+@contextlib.contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    """While a temporary exists, SIGTERM (`kill`, a CI job's timeout) unwinds like Ctrl-C,
+    so the temporary is removed rather than left behind by a killed process. Only the
+    default action is replaced: a handler someone installed, or SIG_IGN, stays."""
+    ours = False
+    with contextlib.suppress(ValueError):  # not the main thread: signals are the main thread's
+        if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, _interrupt)
+            ours = True
     try:
-        yield fd, tmp
-        _replace(tmp, out, old)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+        yield
+    finally:
+        if ours:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def _create_temporary(out: Path) -> tuple[int, str]:

@@ -55,3 +55,15 @@ def test_a_long_name_still_gets_a_temporary(tmp_path):
     out = tmp_path / ("n" * 250 + ".csv")
     write_atomic(out, "ok\n")
     assert out.read_text() == "ok\n"
+
+
+def test_sigterm_unwinds_only_while_a_temporary_exists(tmp_path):
+    import signal
+
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        pytest.skip("something else handles SIGTERM in this test process")
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_open(tmp_path / "out.csv") as f:
+            f.write("half")
+            signal.raise_signal(signal.SIGTERM)  # would kill the process and leave the temporary
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL and list(tmp_path.iterdir()) == []

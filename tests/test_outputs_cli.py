@@ -208,7 +208,8 @@ def test_a_sysfs_folder_is_read_only_even_to_root():
     assert_plain_error(r, "/sys/kernel/animotion-trace.csv", "read-only")
 
 
-def test_ctrl_c_while_writing_keeps_the_old_file_and_no_temporary(tmp_path):
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 130)])
+def test_ctrl_c_or_kill_while_writing_keeps_the_old_file_and_no_temporary(tmp_path, sig, code):
     out = tmp_path / "trace.csv"
     out.write_text("the previous render\n")
     proc = subprocess.Popen([sys.executable, "-m", "animotion", "render", "pet.act", "--scene", "demo",
@@ -223,14 +224,14 @@ def test_ctrl_c_while_writing_keeps_the_old_file_and_no_temporary(tmp_path):
             if not caught:
                 time.sleep(0.002)
         if caught:
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
     if not caught:
         pytest.skip("the render finished before the test saw it writing")
-    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    assert proc.returncode == code and "interrupted" in err and "Traceback" not in err, err
     assert out.read_text() == "the previous render\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["trace.csv"]
 
