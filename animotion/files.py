@@ -5,8 +5,8 @@ Every output goes through it, so that writing never destroys what it replaces
 atomicity: `open_live`):
 
 - it is atomic: the data goes to a temporary file beside the output, renamed
-  over it only once complete (and flushed to disk); an error or Ctrl-C half
-  way leaves the previous file as it was and no temporary behind;
+  over it only once complete (and flushed to disk); an error, Ctrl-C or
+  SIGTERM half way leaves the previous file as it was and no temporary behind;
 - it replaces only a regular file (or writes where nothing is): never a
   device, a FIFO, a socket, a folder, nor a symbolic link (writing through a
   link would replace whatever it points at, a source file say);
