@@ -21,9 +21,9 @@ def _compile(main_path: str, loaded: Loaded, rig: object | None = None) -> Compi
         return CompileResult(None, _sorted(bag), loaded.sources, None)
     model = build_model(main_path, loaded.modules, bag)
     checked = check(model, bag)
-    if syntax_ok:  # rules on a half-parsed file would only add noise
-        bag.items.extend(run_rules(model, LintContext(loaded.sources, main_path, rig)))
     plan = None if bag.has_errors else lower(model, checked)
+    if syntax_ok:  # rules on a half-parsed file would only add noise
+        bag.items.extend(run_rules(model, LintContext(loaded.sources, main_path, rig, plan)))
     return CompileResult(plan, _sorted(bag), loaded.sources, model)
 
 

@@ -310,7 +310,7 @@ class ExprCompiler:
             return self._node("noise", self.noise_index[text], (self.time,))
         if text in PERIODIC:
             return self.apply(text, self.time)
-        if self.model.is_broken(text, "function", "noise"):
+        if self.model.is_broken(text, "function", "noise", "input"):
             return None  # its definition has a syntax error, reported already
         if text in CALLABLE:
             n = CALLABLE[text]
@@ -330,7 +330,7 @@ class ExprCompiler:
             arity = CALLABLE[text]
         elif text in self.model.functions or text in self.noise_index:
             arity = 1
-        elif self.model.is_broken(text, "function", "noise"):
+        elif self.model.is_broken(text, "function", "noise", "input"):
             return None
         else:
             self.bag.error("E208", unknown("function", text, self._known_callables()), e.func.span)

@@ -30,6 +30,7 @@ class LintContext:
     sources: Mapping[str, str]
     main_path: str
     rig: object | None = None  # `lint --rig`: the rig file's path (W410 reads its max_speed)
+    plan: object | None = None  # the lowered Plan when the program has no errors (W411 measures it)
 
 
 @dataclass(frozen=True)

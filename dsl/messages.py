@@ -147,6 +147,9 @@ def syntax_diagnostic(e: UnexpectedInput, text: str, path: str, vocab: Vocabular
         return error("E104", f"a duration needs a unit, e.g. `{tok.value} s` or `{tok.value} ms`", span)
     if number and "RATE" in expected:
         return error("E105", f"a rate needs a unit, e.g. `{tok.value} /s` or `{tok.value} Hz`", span)
+    if "INPUT" in expected and "NAME" not in expected and tok.type in ("NAME", "STRING"):
+        word = str(tok.value).strip('"').split()[0] if str(tok.value).strip('"').split() else "mood"
+        return error("E102", f"`{tok.value}` is not an input name: inputs are dotted, e.g. `{word}.energy` or `gaze.x`", span)
     if "NAME" in expected and tok.type in vocab.literal and str(tok.value).isalpha():
         return error("E102", f'`{tok.value}` is a keyword; quote it to use it as a name: `"{tok.value}"`', span)
     if what == "the tuple" and tok.type == "RPAR":

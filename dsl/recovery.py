@@ -19,8 +19,14 @@ _HEAD = re.compile(r'[ \t]*(action|behaviour|behavior|function|noise|filter|scen
 _KEYWORD_WORD = re.compile(r"[ \t]+(?:tempo|group|rise|fall|filter|seed|gains)\b.*")
 
 
+_INPUT_HEAD = re.compile(r"[ \t]*input[ \t]+([A-Za-z_][A-Za-z0-9_.]*)")
+
+
 def statement_name(text: str) -> tuple[str, str] | None:
     """(keyword, name) of a statement that failed to parse, when its head is readable."""
+    m = _INPUT_HEAD.match(text)
+    if m is not None:  # `input mood`: its uses are not unknown functions (the error says inputs are dotted)
+        return "input", m.group(1)
     m = _HEAD.match(text)
     if m is None:
         return None

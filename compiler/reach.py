@@ -1,0 +1,132 @@
+"""Where motion can actually go: a Plan's programs measured by the runtime's own evaluator.
+
+Lint (W411) and the editor's hover both want the *reachable* range of a
+mapping or function — not its LOW and HIGH as written, but the values the
+robot will be sent. They get it by running the lowered programs with
+`runtime.programs.Programs`, the code the robot runs, over a noise table's
+full period of local time and with every input it reads swept over its
+domain (each combination of the domain's ends: the programs are monotone in
+their inputs in practice, so the extremes lie there).
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from animotion.runtime.noise import PERIOD
+from animotion.runtime.ops import OPS
+from animotion.runtime.plan import Plan
+from animotion.runtime.programs import Programs
+
+# What values an input takes: the puppeteer's sticks as the puppet layer sends
+# them; a declared input is taken to be a level in [0, 1] (plus its default).
+BUILTIN_DOMAIN = {"gaze.x": (0.0, 1.0), "gaze.y": (0.0, 1.0), "drive.forward": (-1.0, 1.0), "drive.turn": (-1.0, 1.0)}
+DECLARED_DOMAIN = (0.0, 1.0)
+STEP = 1.0 / 32.0  # seconds of local time between samples: 8192 over the table's period
+MAX_CORNERS = 64  # at most 6 inputs swept jointly; beyond, a sample of the corners
+
+_INPUT_KIND = {i for i, op in enumerate(OPS) if op.kind == "input"}
+_TRIGGER = next(i for i, op in enumerate(OPS) if op.name == "trigger")
+
+
+@dataclass(frozen=True)
+class Reach:
+    """The lowest and highest value measured, and the input values that give them."""
+
+    low: float
+    high: float
+    at_low: dict[str, float]
+    at_high: dict[str, float]
+
+
+def source_channel(plan: Plan, channel: int) -> int:
+    """The input a follow() channel follows (itself for a plain input)."""
+    while plan.input_source[channel] >= 0:
+        channel = int(plan.input_source[channel])
+    return channel
+
+
+def input_domain(plan: Plan, channel: int) -> tuple[float, float]:
+    """The values input `channel` can take (a follow() channel: those of the input it follows)."""
+    channel = source_channel(plan, channel)
+    name = plan.input_names[channel]
+    lo, hi = BUILTIN_DOMAIN.get(name, DECLARED_DOMAIN)
+    default = float(plan.input_default[channel])
+    return min(lo, default), max(hi, default)
+
+
+def local_time() -> np.ndarray:
+    return np.arange(0.0, float(PERIOD), STEP)
+
+
+class Meter:
+    """Measures programs of one Plan (run seed 0); build once, measure many."""
+
+    def __init__(self, plan: Plan):
+        self.plan = plan
+        self.programs = Programs(plan)
+        self.tau = local_time()
+
+    def channels(self, p: int) -> list[int]:
+        """Input channels program p reads, through its trigger shapes too."""
+        found: list[int] = []
+        stack, seen = [p], set()
+        while stack:
+            q = stack.pop()
+            if q < 0 or q in seen:
+                continue
+            seen.add(q)
+            for op, _dst, a, _b, _c in self.programs.code[q]:
+                if op in _INPUT_KIND and a not in found:
+                    found.append(a)
+                elif op == _TRIGGER:
+                    stack.append(int(self.plan.trig_shape[a]))
+        return sorted(found)
+
+    def _corners(self, channels: list[int]) -> list[np.ndarray]:
+        """Input rows [I] for every combination of the channels' domain ends."""
+        base = np.asarray(self.plan.input_default, dtype=float)
+        ends = [input_domain(self.plan, c) for c in channels]
+        combos = list(itertools.product(*ends)) if channels else [()]
+        if len(combos) > MAX_CORNERS:
+            rng = np.random.default_rng(0)
+            combos = [combos[i] for i in sorted(rng.choice(len(combos), MAX_CORNERS, replace=False))]
+        rows = []
+        for combo in combos:
+            row = base.copy()
+            row[channels] = combo
+            rows.append(row)
+        return rows
+
+    def measure(self, *progs: int, combine=None) -> Reach:
+        """Range of `combine(*values)` (default: the one program's value) over time and inputs."""
+        channels = sorted({c for p in progs for c in self.channels(p)})
+        lo, hi = np.inf, -np.inf
+        at_lo: dict[str, float] = {}
+        at_hi: dict[str, float] = {}
+        names = self.plan.input_names
+        for row in self._corners(channels):
+            inputs = np.broadcast_to(row, (len(self.tau), len(row)))
+            values = [self.programs.run(p, self.tau, inputs) for p in progs]
+            v = combine(*values) if combine is not None else values[0]
+            v = np.broadcast_to(v, self.tau.shape)
+            vmin, vmax = float(np.min(v)), float(np.max(v))
+            used = {names[source_channel(self.plan, c)]: float(row[c]) for c in channels}
+            if vmin < lo:
+                lo, at_lo = vmin, used
+            if vmax > hi:
+                hi, at_hi = vmax, used
+        return Reach(lo, hi, at_lo, at_hi)
+
+    def mapping(self, action: int, dof: int) -> Reach | None:
+        """Where `LOW + (HIGH - LOW) * FUNCTION` of that action on that DOF goes; None if unmapped."""
+        plan = self.plan
+        if not plan.action_mask[action, dof]:
+            return None
+        lo, hi, fn = (int(x[action, dof]) for x in (plan.action_low, plan.action_high, plan.action_func))
+        return self.measure(lo, hi, fn, combine=lambda a, b, f: a + (b - a) * f)
+
+    def program(self, p: int) -> Reach:
+        return self.measure(p)
