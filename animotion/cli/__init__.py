@@ -12,6 +12,7 @@ import click
 # command name -> module (each module defines `command`, a click.Command)
 COMMANDS = {
     "lint": "lint",
+    "fmt": "fmt",
     "compile": "compile_cmd",
     "render": "render",
     "run": "run",
