@@ -31,9 +31,10 @@ def _sorted(bag: DiagnosticBag):
     return sorted(bag.items, key=lambda d: d.sort_key())
 
 
-def compile_source(text: str, path: str = "<string>", *, library_dir: str | Path | None = None) -> CompileResult:
-    """Compile program text; imports resolve from `path`'s folder (the working directory for `<string>`)."""
-    return _compile(path, load(path, text=text, library_dir=library_dir))
+def compile_source(text: str, path: str = "<string>", *, library_dir: str | Path | None = None, parser=None) -> CompileResult:
+    """Compile program text; imports resolve from `path`'s folder (the working directory for `<string>`).
+    `parser` replaces `dsl.parse` (same signature), e.g. the editor's caching one."""
+    return _compile(path, load(path, text=text, library_dir=library_dir, parser=parser))
 
 
 def compile_file(path: str | os.PathLike, *, library_dir: str | Path | None = None, rig: object | None = None) -> CompileResult:

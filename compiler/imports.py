@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from animotion.diagnostics import Diagnostic, DiagnosticBag, Span
 from animotion.dsl import ast, decode, parse
@@ -42,9 +43,20 @@ def read_text(path: str, span: Span, code: str, what: str) -> tuple[str | None, 
     return decode(data, path)
 
 
+def resolve_import(target: str, importer: str, library_dir: str | Path | None = None) -> str | None:
+    """The file `import "target"` in `importer` loads: next to the importer, then in the library."""
+    library = Path(library_dir) if library_dir is not None else default_library_dir()
+    base = os.path.dirname(importer) if not importer.startswith("<") else "."
+    for candidate in (os.path.join(base, target), str(library / target)):
+        if os.path.isfile(candidate):
+            return os.path.normpath(candidate)
+    return None
+
+
 class Loader:
-    def __init__(self, library_dir: str | Path | None):
+    def __init__(self, library_dir: str | Path | None, parser: Callable | None = None):
         self.library_dir = Path(library_dir) if library_dir is not None else default_library_dir()
+        self.parse = parser or parse  # the editor passes a caching parser (dsl.parser.StatementCache)
         self.out = Loaded()
         self._done: set[str] = set()
         self._stack: list[tuple[str, str]] = []  # (real path, display path) being loaded
@@ -75,18 +87,14 @@ class Loader:
         return d
 
     def _resolve(self, target: str, importer: str) -> str | None:
-        base = os.path.dirname(importer) if not importer.startswith("<") else "."
-        for candidate in (os.path.join(base, target), str(self.library_dir / target)):
-            if os.path.isfile(candidate):
-                return os.path.normpath(candidate)
-        return None
+        return resolve_import(target, importer, self.library_dir)
 
     def _visit(self, path: str, text: str) -> None:
         real = os.path.realpath(path) if not path.startswith("<") else path
         self._done.add(real)
         self._stack.append((real, path))
         self.out.sources[path] = text
-        module, diags = parse(text, path)
+        module, diags = self.parse(text, path)
         for d in diags:
             self.out.diagnostics.add(d)
         for decl in module.body:
@@ -117,9 +125,9 @@ class Loader:
             self._visit(found, text)
 
 
-def load(path: str, text: str | None = None, library_dir: str | Path | None = None) -> Loaded:
+def load(path: str, text: str | None = None, library_dir: str | Path | None = None, parser: Callable | None = None) -> Loaded:
     """Parse `path` (or `text` standing for it) and every file it imports."""
-    loader = Loader(library_dir)
+    loader = Loader(library_dir, parser)
     if text is None:
         loader.load_file(path)
     else:

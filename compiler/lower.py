@@ -37,11 +37,7 @@ def lower(model: Model, checked: Checked) -> Plan:
     plan.dof_hi = _f([hi for _, hi in limits])
     plan.dof_filtered = np.array([d.filtered if d.filtered is not None else d.kind == "absolute" for d in dofs], dtype=bool)
 
-    # noise tables: the declared seed, else the table's 1-based ordinal
-    plan.noise_names = list(model.noises)
-    plan.noise_seed = np.array(
-        [int(n.seed.value) if n.seed is not None else k + 1 for k, n in enumerate(model.noises.values())], dtype=np.int64
-    )
+    _noise(plan, model)
 
     # programs: every action's LOW/HIGH/FUNCTION, then every trigger shape
     table = ProgramTable()
@@ -54,6 +50,41 @@ def lower(model: Model, checked: Checked) -> Plan:
             low[a, m.dof] = table.add(m.low, m.texts[0])
             high[a, m.dof] = table.add(m.high, m.texts[1])
             func[a, m.dof] = table.add(m.func, m.texts[2])
+    _programs(plan, table, exprs)
+
+    plan.action_names = list(model.actions)
+    plan.action_tempo = _f([x.tempo.value if x.tempo is not None else 1.0 for x in model.actions.values()])
+    plan.action_mask, plan.action_low, plan.action_high, plan.action_func = mask, low, high, func
+
+    _behaviours(plan, model)
+    _drives(plan, model)
+    _filters(plan, model)
+    _scenes(plan, model, exprs.input_channel)
+    return plan
+
+
+def expression_plan(model: Model, exprs, roots: list[tuple[object, str]]) -> Plan:
+    """A Plan of just these lowered expressions (programs 0..n-1, then their trigger shapes),
+    with the program's noise tables and inputs: what the editor measures a function with."""
+    plan = Plan()
+    _noise(plan, model)
+    table = ProgramTable()
+    for node, text in roots:
+        table.add(node, text)
+    _programs(plan, table, exprs)
+    return plan
+
+
+def _noise(plan: Plan, model: Model) -> None:
+    """Noise tables: the declared seed, else the table's 1-based ordinal."""
+    plan.noise_names = list(model.noises)
+    plan.noise_seed = np.array(
+        [int(n.seed.value) if n.seed is not None else k + 1 for k, n in enumerate(model.noises.values())], dtype=np.int64
+    )
+
+
+def _programs(plan: Plan, table: ProgramTable, exprs) -> None:
+    """The program table (trigger shapes appended), the trigger sites and the input channels."""
     sites = list(exprs.sites.values())
     shapes = [table.add(s.shape, s.shape_text) if s.shape is not None else -1 for s in sites]
 
@@ -75,16 +106,6 @@ def lower(model: Model, checked: Checked) -> Plan:
     plan.input_default = _f(inputs.default)
     plan.input_follow = _f(inputs.follow)
     plan.input_source = _i(inputs.source)
-
-    plan.action_names = list(model.actions)
-    plan.action_tempo = _f([x.tempo.value if x.tempo is not None else 1.0 for x in model.actions.values()])
-    plan.action_mask, plan.action_low, plan.action_high, plan.action_func = mask, low, high, func
-
-    _behaviours(plan, model)
-    _drives(plan, model)
-    _filters(plan, model)
-    _scenes(plan, model, exprs.input_channel)
-    return plan
 
 
 def _behaviours(plan: Plan, model: Model) -> None:

@@ -11,7 +11,7 @@ from animotion.diagnostics import Diagnostic, Span, error
 from . import ast
 from .messages import Vocabulary, syntax_diagnostic
 from .recovery import split_statements, statement_name
-from .source import blank_long_lines, normalize_newlines
+from .source import MAX_LINE, blank_long_lines, normalize_newlines
 from .transform import ToAst
 
 
@@ -71,3 +71,35 @@ def parse(text: str, path: str = "<string>") -> tuple[ast.Module, list[Diagnosti
     n_lines = text.count("\n") + 1
     module = ast.Module(path, tuple(body), Span(path, 1, 1, n_lines, len(text) - text.rfind("\n")), tuple(broken))
     return module, diags
+
+
+class StatementCache:
+    """`parse` for an editor that re-checks on every keystroke: each top-level statement is
+    parsed once per (text, position) and reused, so typing inside one statement re-parses only
+    it. Used only when every statement parses on its own; otherwise (a syntax error, or a
+    statement split oddly across lines) it is exactly `parse`. Same signature as `parse`."""
+
+    def __init__(self, limit: int = 20_000):
+        self._done: dict[tuple[str, str, int], tuple[ast.Decl, ...]] = {}
+        self.limit = limit
+
+    def __call__(self, text: str, path: str = "<string>") -> tuple[ast.Module, list[Diagnostic]]:
+        text = normalize_newlines(text)
+        if len(text) > MAX_LINE and any(len(line) > MAX_LINE for line in text.split("\n")):
+            return parse(text, path)
+        body: list[ast.Decl] = []
+        fresh: dict[tuple[str, str, int], tuple[ast.Decl, ...]] = {}
+        for chunk in split_statements(text):
+            key = (path, chunk.text, chunk.line_offset)
+            got = self._done.get(key)
+            if got is None:
+                got, err = _parse_piece(chunk.text, path, chunk.line_offset)
+                if err is not None:
+                    return parse(text, path)
+            fresh[key] = got
+            body.extend(got)
+        if len(self._done) > self.limit:
+            self._done.clear()
+        self._done.update(fresh)
+        n_lines = text.count("\n") + 1
+        return ast.Module(path, tuple(body), Span(path, 1, 1, n_lines, len(text) - text.rfind("\n"))), []

@@ -13,6 +13,7 @@ import click
 COMMANDS = {
     "lint": "lint",
     "fmt": "fmt",
+    "lsp": "lsp",
     "compile": "compile_cmd",
     "render": "render",
     "run": "run",
