@@ -17,7 +17,7 @@ import importlib
 import pkgutil
 import re
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from typing import Callable, Iterable, Mapping
 
 from animotion.diagnostics import Diagnostic, Span, warning
@@ -77,13 +77,18 @@ def noqa_codes(line: str) -> set[str] | None:
     return {c.strip().upper() for c in codes.split(",")} if codes else set()
 
 
+@lru_cache(maxsize=16)
+def _lines(text: str) -> list[str]:
+    return text.split("\n")  # once per source, not once per warning (a 500-action file has hundreds)
+
+
 def suppressed(d: Diagnostic, sources: Mapping[str, str]) -> bool:
     if d.is_error:  # errors cannot be silenced
         return False
     text = sources.get(d.span.path)
     if not text or "noqa" not in text:
         return False
-    lines = text.split("\n")
+    lines = _lines(text)
     if not 1 <= d.span.line <= len(lines):
         return False
     codes = noqa_codes(lines[d.span.line - 1])

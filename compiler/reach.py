@@ -27,6 +27,7 @@ DECLARED_DOMAIN = (0.0, 1.0)
 STEP = 1.0 / 32.0  # seconds of local time between samples: 8192 over the table's period
 MAX_CORNERS = 64  # at most 6 inputs swept jointly; beyond, a sample of the corners
 
+_KIND = [op.kind for op in OPS]
 _INPUT_KIND = {i for i, op in enumerate(OPS) if op.kind == "input"}
 _TRIGGER = next(i for i, op in enumerate(OPS) if op.name == "trigger")
 
@@ -68,6 +69,7 @@ class Meter:
         self.plan = plan
         self.programs = Programs(plan)
         self.tau = local_time()
+        self._measured: dict[tuple, Reach] = {}
 
     def channels(self, p: int) -> list[int]:
         """Input channels program p reads, through its trigger shapes too."""
@@ -126,7 +128,29 @@ class Meter:
         if not plan.action_mask[action, dof]:
             return None
         lo, hi, fn = (int(x[action, dof]) for x in (plan.action_low, plan.action_high, plan.action_func))
+        a, b = self.programs.constant[lo], self.programs.constant[hi]
+        if a == a and b == b:  # constant LOW and HIGH (the usual case): linear in f, so f's extremes say it
+            f = self.program(fn)
+            ends = sorted([(a + (b - a) * f.low, f.at_low), (a + (b - a) * f.high, f.at_high)], key=lambda e: e[0])
+            return Reach(ends[0][0], ends[1][0], ends[0][1], ends[1][1])
         return self.measure(lo, hi, fn, combine=lambda a, b, f: a + (b - a) * f)
 
     def program(self, p: int) -> Reach:
-        return self.measure(p)
+        """One program's range, measured once per distinct program (many mappings share a function)."""
+        key = self._key(p)
+        if key not in self._measured:
+            self._measured[key] = self.measure(p)
+        return self._measured[key]
+
+    def _key(self, p: int) -> tuple:
+        """What program p computes: its instructions with constants and trigger sites spelled out."""
+        plan, rows = self.plan, []
+        for op, dst, a, b, c in self.programs.code[p]:
+            extra = ()
+            if _KIND[op] == "const":
+                extra = (float(plan.consts[a]),)
+            elif op == _TRIGGER:
+                extra = (float(plan.trig_rate[a]), float(plan.trig_gap[a]), float(plan.trig_length[a]),
+                         int(plan.trig_seed[a]), self._key(int(plan.trig_shape[a])))
+            rows.append((op, dst, a, b, c, *extra))
+        return tuple(rows)
