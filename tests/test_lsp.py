@@ -105,6 +105,36 @@ def test_broken_file_gets_lints_diagnostics_then_an_empty_list_once_fixed(tmp_pa
     run(session())
 
 
+def test_diagnostics_are_lints_with_their_related_notes(tmp_path):
+    from animotion.compiler import compile_file
+
+    path = tmp_path / "twice.act"
+    text = ("robot r {\n    dof ARM absolute\n}\n"
+            "action A {\n    (ARM, 0.1, 0.9, rsin)\n    (ARM, 0.2, 0.8, rcos)\n}\nbehaviour B { [A, 1.0], [MISSING, 1.0] }\n")
+    path.write_text(text, encoding="utf-8")
+    uri = from_fs_path(str(path))
+    lint = [d for d in compile_file(str(path)).diagnostics if d.span.path == str(path)]
+    assert {d.code for d in lint} == {"E218", "E206"} and any(d.related for d in lint)
+
+    async def session():
+        s = Session()
+        await s.start()
+        s.open(uri, text)
+        got = await s.diagnostics_for(uri)
+        await s.stop()
+        return got
+
+    got = run(session())
+    assert len(got) == len(lint)
+    for d, g in zip(lint, got):
+        assert (g.code, g.message) == (d.code, d.message)
+        assert (g.range.start.line + 1, g.range.start.character + 1, g.range.end.line + 1, g.range.end.character + 1) == \
+            (d.span.line, d.span.col, d.span.end_line, d.span.end_col)
+        related = [(r.message, r.location.range.start.line + 1, r.location.range.start.character + 1, r.location.uri)
+                   for r in g.related_information or ()]
+        assert related == [(r.message, r.span.line, r.span.col, uri) for r in d.related]
+
+
 def _pos(text: str, needle: str, nth: int = 0, offset: int = 0) -> lsp.Position:
     at = -1
     for _ in range(nth + 1):
@@ -172,24 +202,19 @@ def test_hover_definition_references_completion_and_outline_on_the_pet(tmp_path)
         assert loc.range.start == _pos(pet_text, "HAPPY FACE {")
 
         # completion: DOFs first in a tuple, functions after a comma
-        edited = mine_text + "action MORE { ("
-        s.client.text_document_did_change(lsp.DidChangeTextDocumentParams(
-            text_document=lsp.VersionedTextDocumentIdentifier(uri=mine_uri, version=2),
-            content_changes=[lsp.TextDocumentContentChangeWholeDocument(text=edited)]))
-        end = lsp.Position(line=edited.count("\n"), character=len(edited.rsplit("\n", 1)[-1]))
-        got = await asyncio.wait_for(s.client.text_document_completion_async(lsp.CompletionParams(
-            text_document=mdoc, position=end)), TIMEOUT)
-        labels = [i.label for i in got.items]
+        async def complete_at_end(text: str, version: int) -> set[str]:
+            s.client.text_document_did_change(lsp.DidChangeTextDocumentParams(
+                text_document=lsp.VersionedTextDocumentIdentifier(uri=mine_uri, version=version),
+                content_changes=[lsp.TextDocumentContentChangeWholeDocument(text=text)]))
+            end = lsp.Position(line=text.count("\n"), character=len(text.rsplit("\n", 1)[-1]))
+            got = await asyncio.wait_for(s.client.text_document_completion_async(lsp.CompletionParams(
+                text_document=mdoc, position=end)), TIMEOUT)
+            return {i.label for i in got.items}
+
+        labels = await complete_at_end(mine_text + "action MORE { (", 2)
         assert "NECK" in labels and "BREATH" not in labels
-        edited += "NECK, 0.5, 0.6, "
-        s.client.text_document_did_change(lsp.DidChangeTextDocumentParams(
-            text_document=lsp.VersionedTextDocumentIdentifier(uri=mine_uri, version=3),
-            content_changes=[lsp.TextDocumentContentChangeWholeDocument(text=edited)]))
-        end = lsp.Position(line=edited.count("\n"), character=len(edited.rsplit("\n", 1)[-1]))
-        got = await asyncio.wait_for(s.client.text_document_completion_async(lsp.CompletionParams(
-            text_document=mdoc, position=end)), TIMEOUT)
-        labels = [i.label for i in got.items]
-        assert {"BREATH", "NOISE1", "rsin", "gaze.x", "t"} <= set(labels) and "NECK" not in labels
+        labels = await complete_at_end(mine_text + "action MORE { (NECK, 0.5, 0.6, ", 3)
+        assert {"BREATH", "NOISE1", "rsin", "gaze.x", "t"} <= labels and "NECK" not in labels
         await s.stop()
 
     run(session())

@@ -6,20 +6,34 @@ renamed reference, or something left over from an experiment.
 """
 from __future__ import annotations
 
+from typing import Iterator
+
 from animotion.diagnostics import warning
 
 from ..lint import rule
-from ._support import defined_in_main, names_used
+from ._support import defined_in_main, referenced_name, walk
+
+
+def _direct(e) -> Iterator[str]:
+    for node in walk(e):
+        name = referenced_name(node)
+        if name is not None:
+            yield name.text
 
 
 def _reached(model) -> set[str]:
-    """Every function and noise table some action's LOW, HIGH or FUNCTION reaches."""
-    reached: set[str] = set()
-    for action in model.actions.values():
-        for m in action.maps:
-            for e in (m.low, m.high, m.func):
-                reached.update(name for name, _ in names_used(e, model))
-    return reached
+    """Every function and noise table some action's LOW, HIGH or FUNCTION reaches (each
+    function's body is walked once, however many actions use it: the editor re-lints often)."""
+    todo = [n for action in model.actions.values() for m in action.maps for e in (m.low, m.high, m.func) for n in _direct(e)]
+    seen: set[str] = set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        if name in model.functions:
+            todo.extend(_direct(model.functions[name].body))
+    return {n for n in seen if n in model.functions or n in model.noises}
 
 
 def _unused(model, decls, code: str, what: str):
