@@ -18,7 +18,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from compile import generate  # noqa: E402 — the compile benchmark's program
+import compile as compile_bench  # noqa: E402 — the compile benchmark's program generator
+from compile import generate  # noqa: E402
 
 TARGET_500 = 0.150  # seconds
 
@@ -28,8 +29,8 @@ def programs() -> list[tuple[str, str, str]]:
 
     pet = Path(path_of("pet.act"))
     full = generate()
-    cut = full.split("\naction ACTION A500 ")[0] + "\n"  # actions 0..499 and no behaviours past them
-    cut += "behaviour B { [ACTION A0, 1.0] }\n"
+    compile_bench.N_ACTIONS, compile_bench.N_BEHAVIOURS = 500, 50  # the same generator, half the size
+    cut = generate()
     return [("pet library", str(pet), pet.read_text(encoding="utf-8")),
             ("500 actions", "<bench500>", cut),
             ("1000 actions", "<bench1000>", full)]

@@ -78,20 +78,24 @@ def noqa_codes(line: str) -> set[str] | None:
 
 
 @lru_cache(maxsize=16)
-def _lines(text: str) -> list[str]:
-    return text.split("\n")  # once per source, not once per warning (a 500-action file has hundreds)
+def _noqa_lines(text: str) -> dict[int, set[str]]:
+    """Line number -> the codes its `# noqa` silences; read once per source, not once per warning."""
+    if "noqa" not in text:
+        return {}
+    found = {}
+    for i, line in enumerate(text.split("\n")):
+        if "noqa" in line and (codes := noqa_codes(line)) is not None:
+            found[i + 1] = codes
+    return found
 
 
 def suppressed(d: Diagnostic, sources: Mapping[str, str]) -> bool:
     if d.is_error:  # errors cannot be silenced
         return False
     text = sources.get(d.span.path)
-    if not text or "noqa" not in text:
+    if not text:
         return False
-    lines = _lines(text)
-    if not 1 <= d.span.line <= len(lines):
-        return False
-    codes = noqa_codes(lines[d.span.line - 1])
+    codes = _noqa_lines(text).get(d.span.line)
     return codes is not None and (not codes or d.code in codes)
 
 

@@ -18,7 +18,6 @@ function bodies broken before their top-level `+` and `-`.
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 from animotion.diagnostics import Diagnostic
@@ -32,7 +31,6 @@ INDENT = "    "
 
 _PREC = {"add": 1, "sub": 1, "mul": 2, "div": 2}
 _SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
-_QUANTITY = re.compile(r"^(-?[0-9.eE+-]+?)[ \t]*(ms|s|/[ \t]*s|Hz)$")
 
 
 @dataclass
@@ -111,8 +109,10 @@ class _Printer:
         return self.slice(n.span)
 
     def quantity(self, q: ast.Quantity) -> str:
-        m = _QUANTITY.match(self.slice(q.span))
-        return f"{m.group(1)} {m.group(2).replace(' ', '').replace(chr(9), '')}" if m else self.slice(q.span)
+        """`0.3s`, `0.5 / s` → `0.3 s`, `0.5 /s`: the number as written, one blank, the unit."""
+        text = self.slice(q.span)
+        number = text[: len(text) - len(text.lstrip("-+.0123456789eE"))]
+        return f"{number} {q.unit}"
 
     # ------------------------------------------------------------ expressions
     def expr(self, e: ast.Expr, parent: int = 0) -> str:
