@@ -38,4 +38,6 @@ def reserved() -> tuple[str, ...]:
 
 from .messages import STATEMENT_KEYWORDS as STATEMENTS  # noqa: E402 — the statement words, kept there for messages
 
+__all__ = ["EVENTS", "STATEMENTS", "keywords", "reserved"]
+
 EVENTS = ("select", "release", "look", "drive", "stop", "set", "tempo", "rest", "filter")
