@@ -56,6 +56,10 @@ def test_vscode_extension_folder_is_complete():
     assert ["(", ")"] in config["brackets"] and ["[", "]"] in config["brackets"] and ["{", "}"] in config["brackets"]
     main = (ext / pkg["main"]).read_text(encoding="utf-8")
     assert "vscode-languageclient" in main and '"lsp"' in main  # the client starts `animotion lsp`
+    assert json.loads((ext / "package-lock.json").read_text(encoding="utf-8"))["packages"]["node_modules/vscode-languageclient"]
+    if shutil.which("node"):
+        p = subprocess.run([shutil.which("node"), "--check", str(ext / pkg["main"])], capture_output=True, text=True, timeout=60)
+        assert p.returncode == 0, p.stderr
 
 
 @cache
