@@ -69,8 +69,8 @@ class ActServer(LanguageServer):
         doc = self.workspace.get_text_document(uri)
         text, version = doc.source, doc.version
         result = await asyncio.to_thread(analyse, text, self.path_of(uri), self.parser)
-        if self.workspace.get_text_document(uri).source != text:
-            return  # edited meanwhile: the next check publishes
+        if uri not in self.workspace.text_documents or self.workspace.get_text_document(uri).source != text:
+            return  # closed, or edited meanwhile (the next check publishes)
         self.analyses[uri] = result
         items = [to_lsp_diagnostic(d, result.result.sources) for d in result.diagnostics]
         self.text_document_publish_diagnostics(lsp.PublishDiagnosticsParams(uri=uri, diagnostics=items, version=version))
