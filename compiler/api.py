@@ -21,9 +21,9 @@ def _compile(main_path: str, loaded: Loaded, rig: object | None = None) -> Compi
         return CompileResult(None, _sorted(bag), loaded.sources, None)
     model = build_model(main_path, loaded.modules, bag)
     checked = check(model, bag)
-    if syntax_ok:  # rules on a half-parsed file would only add noise
-        bag.items.extend(run_rules(model, LintContext(loaded.sources, main_path, rig)))
     plan = None if bag.has_errors else lower(model, checked)
+    if syntax_ok:  # rules on a half-parsed file would only add noise
+        bag.items.extend(run_rules(model, LintContext(loaded.sources, main_path, rig, plan)))
     return CompileResult(plan, _sorted(bag), loaded.sources, model)
 
 
@@ -31,9 +31,10 @@ def _sorted(bag: DiagnosticBag):
     return sorted(bag.items, key=lambda d: d.sort_key())
 
 
-def compile_source(text: str, path: str = "<string>", *, library_dir: str | Path | None = None) -> CompileResult:
-    """Compile program text; imports resolve from `path`'s folder (the working directory for `<string>`)."""
-    return _compile(path, load(path, text=text, library_dir=library_dir))
+def compile_source(text: str, path: str = "<string>", *, library_dir: str | Path | None = None, parser=None) -> CompileResult:
+    """Compile program text; imports resolve from `path`'s folder (the working directory for `<string>`).
+    `parser` replaces `dsl.parse` (same signature), e.g. the editor's caching one."""
+    return _compile(path, load(path, text=text, library_dir=library_dir, parser=parser))
 
 
 def compile_file(path: str | os.PathLike, *, library_dir: str | Path | None = None, rig: object | None = None) -> CompileResult:

@@ -17,7 +17,7 @@ import importlib
 import pkgutil
 import re
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from typing import Callable, Iterable, Mapping
 
 from animotion.diagnostics import Diagnostic, Span, warning
@@ -30,6 +30,7 @@ class LintContext:
     sources: Mapping[str, str]
     main_path: str
     rig: object | None = None  # `lint --rig`: the rig file's path (W410 reads its max_speed)
+    plan: object | None = None  # the lowered Plan when the program has no errors (W411 measures it)
 
 
 @dataclass(frozen=True)
@@ -76,16 +77,25 @@ def noqa_codes(line: str) -> set[str] | None:
     return {c.strip().upper() for c in codes.split(",")} if codes else set()
 
 
+@lru_cache(maxsize=16)
+def _noqa_lines(text: str) -> dict[int, set[str]]:
+    """Line number -> the codes its `# noqa` silences; read once per source, not once per warning."""
+    if "noqa" not in text:
+        return {}
+    found = {}
+    for i, line in enumerate(text.split("\n")):
+        if "noqa" in line and (codes := noqa_codes(line)) is not None:
+            found[i + 1] = codes
+    return found
+
+
 def suppressed(d: Diagnostic, sources: Mapping[str, str]) -> bool:
     if d.is_error:  # errors cannot be silenced
         return False
     text = sources.get(d.span.path)
-    if not text or "noqa" not in text:
+    if not text:
         return False
-    lines = text.split("\n")
-    if not 1 <= d.span.line <= len(lines):
-        return False
-    codes = noqa_codes(lines[d.span.line - 1])
+    codes = _noqa_lines(text).get(d.span.line)
     return codes is not None and (not codes or d.code in codes)
 
 

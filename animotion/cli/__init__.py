@@ -12,6 +12,8 @@ import click
 # command name -> module (each module defines `command`, a click.Command)
 COMMANDS = {
     "lint": "lint",
+    "fmt": "fmt",
+    "lsp": "lsp",
     "compile": "compile_cmd",
     "render": "render",
     "run": "run",
