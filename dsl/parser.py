@@ -3,12 +3,13 @@ from __future__ import annotations
 
 from functools import cache
 
+import lark
 from lark import Lark
 from lark.exceptions import UnexpectedInput, VisitError
 
 from animotion.diagnostics import Diagnostic, Span, error
 
-from . import ast
+from . import ast, tables
 from .messages import Vocabulary, syntax_diagnostic
 from .recovery import split_statements, statement_name
 from .source import blank_long_lines, normalize_newlines
@@ -17,10 +18,14 @@ from .transform import ToAst
 
 @cache
 def grammar() -> Lark:
-    """The LALR parser, built once per process from the packaged grammar."""
-    return Lark.open_from_package(
-        "animotion.grammar", "act.lark", parser="lalr", propagate_positions=True, strict=True, maybe_placeholders=True
-    )
+    """The LALR parser, once per process: loaded from the committed tables when they
+    match the packaged grammar and this Lark, else built from the grammar (slow)."""
+    from animotion.grammar import act_tables
+
+    text = tables.grammar_text()
+    if act_tables.GRAMMAR_SHA256 == tables.grammar_digest(text) and act_tables.LARK_VERSION == lark.__version__:
+        return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
+    return tables.build_strict(text)
 
 
 @cache
