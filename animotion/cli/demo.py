@@ -14,8 +14,6 @@ from pathlib import Path
 import click
 
 from animotion.cli.common import load_program
-import numpy as np
-
 from animotion.cli.options import positive
 
 RATE = 30.0  # the paper's motor frame rate
@@ -36,6 +34,8 @@ SETTLE = 3.0  # seconds played after the scene's last event, so the last move co
               help="Where to write the plot of what was played (.png or .svg); '-' for none.")
 def command(path: str, scene: str, speed: float, no_realtime: bool, duration: float | None, seed: int, output: str) -> None:
     """Play the pet robot's demo scene on the simulated robot, shown live in the terminal."""
+    import numpy as np  # here, not at the top: `animotion --help` imports this module
+
     from animotion.runtime.engine import Runtime, frame_count
     from animotion.plotting import behaviour_groups, merge_events, plan_scene_events
     from animotion.terminal_view import LiveView, ProgressLog, format_frame

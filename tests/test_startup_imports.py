@@ -1,0 +1,75 @@
+"""Which modules a command's start loads: the heavy ones only on the paths that use them.
+
+Each case runs the real `animotion` entry point in a fresh interpreter and
+records `sys.modules` as the process exits.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from animotion.compiler import compile_source
+from conftest import PAPER
+
+ROOT = Path(__file__).resolve().parent.parent
+
+RECORD = textwrap.dedent(
+    """
+    import atexit, json, sys
+    out, argv = sys.argv[1], sys.argv[2:]
+    atexit.register(lambda: open(out, "w").write(json.dumps(sorted(sys.modules))))
+    sys.argv = ["animotion", *argv]
+    from animotion.cli import main
+    main()
+    """
+)
+
+
+def modules_loaded(tmp_path: Path, *argv: str) -> tuple[set[str], subprocess.CompletedProcess]:
+    record = tmp_path / "modules.json"
+    proc = subprocess.run([sys.executable, "-c", RECORD, str(record), *argv], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)
+    return set(json.loads(record.read_text())), proc
+
+
+def family(modules: set[str], top: str) -> list[str]:
+    return sorted(m for m in modules if m == top or m.startswith(top + "."))
+
+
+@pytest.fixture
+def plan_file(tmp_path):
+    path = tmp_path / "robot.plan"
+    compile_source(PAPER, "paper.act").plan.save(path)
+    return path
+
+
+def test_help_loads_neither_numpy_nor_the_compiler(tmp_path):
+    mods, proc = modules_loaded(tmp_path, "--help")
+    assert proc.returncode == 0, proc.stderr
+    assert "Commands:" in proc.stdout and "demo" in proc.stdout and "run" in proc.stdout
+    for heavy in ("numpy", "scipy", "matplotlib", "lark", "serial", "animotion.compiler", "animotion.dsl",
+                  "animotion.runtime"):
+        assert family(mods, heavy) == [], f"`animotion --help` imported {heavy}"
+
+
+def test_running_a_plan_loads_no_parser_no_scipy_no_matplotlib(tmp_path, plan_file):
+    mods, proc = modules_loaded(tmp_path, "run", str(plan_file), "--behaviour", "HAPPY", "--duration", "0.3")
+    assert proc.returncode == 0, proc.stderr
+    assert "running HAPPY on sim" in proc.stdout
+    assert "numpy" in mods and "animotion.runtime.motor.process" in mods  # it did run
+    for heavy in ("lark", "interegular", "scipy", "matplotlib", "animotion.compiler", "animotion.dsl",
+                  "animotion.grammar"):
+        assert family(mods, heavy) == [], f"`animotion run robot.plan` imported {heavy}"
+
+
+def test_lint_loads_no_plotting_and_no_serial(tmp_path):
+    mods, proc = modules_loaded(tmp_path, "lint", str(ROOT / "library" / "pet.act"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "animotion.grammar.act_tables" in mods  # the committed tables, not a grammar build
+    for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor"):
+        assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
