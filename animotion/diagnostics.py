@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Iterable, Mapping, Sequence
 
 
@@ -88,13 +89,27 @@ def display_path(path: str) -> str:
     return path if rel.startswith("..") else rel
 
 
-def _caret_block(text: str | None, span: Span) -> list[str]:
+@lru_cache(maxsize=8)
+def source_lines(text: str) -> tuple[str, ...]:
+    """`text` split into lines as spans count them: at "\n" only (a form feed or
+    U+2028 is not a line break to Lark or tomllib), without a trailing "\r".
+
+    Cached, so reporting n diagnostics on one file splits it once, not n times."""
+    return tuple(line[:-1] if line.endswith("\r") else line for line in text.split("\n"))
+
+
+def source_line(text: str | None, line: int) -> str | None:
+    """Line `line` (1-based) of `text`, or None when there is no such line."""
     if text is None:
+        return None
+    lines = source_lines(text)
+    return lines[line - 1] if 1 <= line <= len(lines) else None
+
+
+def _caret_block(text: str | None, span: Span) -> list[str]:
+    src = source_line(text, span.line)
+    if src is None:
         return []
-    lines = text.splitlines()
-    if not (1 <= span.line <= len(lines)):
-        return []
-    src = lines[span.line - 1]
     if len(src) > 200:  # a 10 MB line is not worth echoing
         start = max(0, span.col - 60)
         src = ("…" if start else "") + src[start : start + 120] + "…"

@@ -17,10 +17,10 @@ import importlib
 import pkgutil
 import re
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from typing import Callable, Iterable, Mapping
 
-from animotion.diagnostics import Diagnostic, Span, warning
+from animotion.diagnostics import Diagnostic, Span, source_lines, warning
 
 from .model import Model
 
@@ -76,16 +76,28 @@ def noqa_codes(line: str) -> set[str] | None:
     return {c.strip().upper() for c in codes.split(",")} if codes else set()
 
 
+@lru_cache(maxsize=8)
+def noqa_lines(text: str) -> dict[int, set[str]]:
+    """Line number -> the codes its `# noqa` silences (empty: all), for the lines that have one.
+
+    Built once per source text, so checking n warnings costs one scan, not n."""
+    if "noqa" not in text.lower():
+        return {}
+    out: dict[int, set[str]] = {}
+    for n, line in enumerate(source_lines(text), 1):
+        codes = noqa_codes(line) if "noqa" in line.lower() else None
+        if codes is not None:
+            out[n] = codes
+    return out
+
+
 def suppressed(d: Diagnostic, sources: Mapping[str, str]) -> bool:
     if d.is_error:  # errors cannot be silenced
         return False
     text = sources.get(d.span.path)
-    if not text or "noqa" not in text:
+    if not text:
         return False
-    lines = text.split("\n")
-    if not 1 <= d.span.line <= len(lines):
-        return False
-    codes = noqa_codes(lines[d.span.line - 1])
+    codes = noqa_lines(text).get(d.span.line)
     return codes is not None and (not codes or d.code in codes)
 
 
