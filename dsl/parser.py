@@ -8,8 +8,9 @@ from lark import Lark
 from lark.exceptions import UnexpectedInput, VisitError
 
 from animotion.diagnostics import Diagnostic, Span, error
+from animotion.grammar import tables
 
-from . import ast, tables
+from . import ast
 from .messages import Vocabulary, syntax_diagnostic
 from .recovery import split_statements, statement_name
 from .source import blank_long_lines, normalize_newlines
@@ -23,7 +24,7 @@ def grammar() -> Lark:
     from animotion.grammar import act_tables
 
     text = tables.grammar_text()
-    if act_tables.GRAMMAR_SHA256 == tables.grammar_digest(text) and act_tables.LARK_VERSION == lark.__version__:
+    if act_tables.GRAMMAR == text and act_tables.LARK_VERSION == lark.__version__:
         return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
     return tables.build_strict(text)
 

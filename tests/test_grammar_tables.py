@@ -6,7 +6,8 @@ from pathlib import Path
 import lark
 import pytest
 
-from animotion.dsl import parser, tables
+from animotion.dsl import parser
+from animotion.grammar import tables
 from animotion.grammar import act_tables
 
 LIBRARY = Path(__file__).resolve().parent.parent / "library"
@@ -24,7 +25,7 @@ def fresh_grammar():
 def test_regenerating_the_tables_gives_the_committed_file():
     # this is also where the strict build (interegular's collision check) runs
     committed = tables.tables_path().read_text(encoding="utf-8")
-    assert tables.render() == committed, "grammar/act_tables.py is stale: run `python -m animotion.dsl.tables`"
+    assert tables.render() == committed, "grammar/act_tables.py is stale: run `python -m animotion.grammar.tables`"
 
 
 def test_the_canonical_numbering_does_not_depend_on_the_build():
@@ -51,11 +52,11 @@ def test_stale_tables_fall_back_to_the_grammar(fresh_grammar, monkeypatch):
     built = []
     real = tables.build_strict
     monkeypatch.setattr(tables, "build_strict", lambda text=None: built.append(1) or real(text))
-    monkeypatch.setattr(act_tables, "GRAMMAR_SHA256", "0" * 64)
+    monkeypatch.setattr(act_tables, "GRAMMAR", act_tables.GRAMMAR + "// edited\n")
     parser.grammar()
     assert built == [1]
     parser.grammar.cache_clear()
-    monkeypatch.setattr(act_tables, "GRAMMAR_SHA256", tables.grammar_digest(tables.grammar_text()))
+    monkeypatch.setattr(act_tables, "GRAMMAR", tables.grammar_text())
     monkeypatch.setattr(act_tables, "LARK_VERSION", "0.0.0")
     parser.grammar()
     assert built == [1, 1]
