@@ -1,19 +1,30 @@
-"""Motor-layer benchmark: loop lateness and per-frame encoding cost.
+"""Motor-layer benchmark: loop lateness, the CPU the wait costs, and per-frame encoding cost.
 
-    python benchmarks/motor.py                 # 5 s per measurement (about 1 minute in all)
-    python benchmarks/motor.py --seconds 30    # the issue's 30 s runs (about 6 minutes)
+    python benchmarks/motor.py --quick         # 1 s per measurement, 1 kHz only (about 15 s)
+    python benchmarks/motor.py                 # 10 s per measurement, 30 / 100 / 1000 Hz
+    python benchmarks/motor.py --seconds 60    # the issue's goal: 60 s at 1 kHz, other core busy
 
-For each rate (30, 100, 1000 Hz) and load (idle; the other core busy with a
-busy-loop subprocess) it runs the motor loop's FixedRateClock doing one real
-frame of work (limiter, calibration, derivative cache, Maestro encoding) and,
-in the same run, the naive loop (work, then ``time.sleep(period)``) measured
-against the same ideal deadlines. Lateness is wake-up minus deadline: the
-naive loop's grows without bound (it drifts), ours stays at the scheduler's
-jitter. Then the encoding cost per frame of each driver for the pet robot.
+Each loop runs in its own process (so its scheduling policy is its own) doing
+one real frame of work per period (limiter, calibration, derivative cache,
+Maestro encoding into a null port), idle and with a busy-loop process on the
+other core. Lateness is wake-up minus deadline. The loops compared, in one run:
+
+- naive:    work, then ``time.sleep(period)`` — the baseline; it drifts;
+- relative: FixedRateClock with a relative ``time.sleep`` and normal scheduling
+            (the clock before absolute sleeps and `use_realtime`);
+- absolute: FixedRateClock as the motor process uses it, normal scheduling,
+            1 µs timer slack;
+- fifo:     the same under SCHED_FIFO (what the motor process asks for),
+            where permitted; where not, the line says so.
+
+"wait cpu" is the share of a core spent waiting (the process's CPU time minus
+the frame work's, over wall time): sleeping costs ~0, spinning costs all.
+Goal: p99 <= 0.2 ms at 1 kHz with the other core busy, wait cpu well under 100 %.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -25,12 +36,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from animotion.runtime.motor.clock import FixedRateClock, LatenessStats  # noqa: E402
+from animotion.runtime.motor.clock import FixedRateClock, LatenessStats, set_timer_slack, use_realtime  # noqa: E402
 from animotion.runtime.motor.drivers import make_driver  # noqa: E402
 from animotion.runtime.motor.layer import MotorLayer  # noqa: E402
 from animotion.runtime.motor.reconnect import Port  # noqa: E402
 from animotion.runtime.motor.rig import load_rig  # noqa: E402
 from emulators.plans import pet_plan  # noqa: E402
+
+GOAL_P99 = 0.0002  # s, at 1 kHz with the other core busy
+LOOPS = ("naive", "relative", "absolute", "fifo")
 
 
 class NullPort(Port):
@@ -61,38 +75,62 @@ def frames(n: int) -> np.ndarray:
     return 0.5 + 0.4 * np.sin(2 * np.pi * (0.5 + np.arange(10)[None, :] * 0.1) * t)
 
 
-def run_clock(rate: float, seconds: float) -> dict:
+def run_loop(kind: str, rate: float, seconds: float) -> dict:
+    """One measurement, in this process (the child)."""
+    note = ""
+    if kind == "fifo":
+        sched = use_realtime()
+        if not sched.realtime:
+            return {"skipped": sched.note}
+        note = sched.note
+    elif kind == "absolute":
+        set_timer_slack(1000)  # what use_realtime() leaves when SCHED_FIFO is refused
     layer, _ = make_layer("maestro", rate)
-    clock = FixedRateClock(rate)
     n = int(rate * seconds)
     fr = frames(min(n, 4096))
-    clock.start()
-    for i in range(n):
-        t = clock.wait()
-        layer.step(t, fr[i % len(fr)])
-    st = clock.stats()
-    return {"p50": st.p50, "p99": st.p99, "max": st.max, "overruns": st.overruns}
-
-
-def run_naive(rate: float, seconds: float) -> dict:
-    layer, _ = make_layer("maestro", rate)
     period = 1.0 / rate
-    n = int(rate * seconds)
-    fr = frames(min(n, 4096))
-    stats = LatenessStats()
-    overruns = 0
-    t0 = time.perf_counter()
-    for i in range(n):
-        late = time.perf_counter() - (t0 + i * period)
-        stats.add(late)
-        overruns += late > period
-        layer.step(i * period, fr[i % len(fr)])
-        time.sleep(period)
-    p50, p99 = stats.percentiles()
-    return {"p50": p50, "p99": p99, "max": stats.max, "overruns": overruns}
+    work_cpu = 0.0
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    if kind == "naive":
+        stats, overruns = LatenessStats(), 0
+        t0 = time.perf_counter()
+        for i in range(n):
+            late = time.perf_counter() - (t0 + i * period)
+            stats.add(late)
+            overruns += late > period
+            w = time.thread_time()
+            layer.step(i * period, fr[i % len(fr)])
+            work_cpu += time.thread_time() - w
+            time.sleep(period)
+        p50, p99 = stats.percentiles()
+        peak = stats.max
+    else:
+        # a clock the sleeper does not recognise as CLOCK_MONOTONIC falls back to a relative sleep
+        clock = FixedRateClock(rate, clock=(lambda: time.perf_counter()) if kind == "relative" else time.perf_counter)
+        clock.start()
+        for i in range(n):
+            t = clock.wait()
+            w = time.thread_time()
+            layer.step(t, fr[i % len(fr)])
+            work_cpu += time.thread_time() - w
+        st = clock.stats()
+        p50, p99, peak, overruns = st.p50, st.p99, st.max, st.overruns
+    wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
+    return {"p50": p50, "p99": p99, "max": peak, "overruns": int(overruns),
+            "wait_cpu": max(0.0, cpu - work_cpu) / wall, "note": note}
 
 
-def encoding_cost(n: int = 3000) -> list[tuple[str, float, float]]:
+def measure(kind: str, rate: float, seconds: float) -> dict:
+    """run_loop in a fresh process, so a loop's scheduling policy stays its own."""
+    out = subprocess.run([sys.executable, __file__, "--child", kind, str(rate), str(seconds)],
+                         capture_output=True, text=True, timeout=seconds * 3 + 60)
+    if out.returncode != 0:
+        return {"skipped": f"failed: {out.stderr.strip().splitlines()[-1:]}"}
+    return json.loads(out.stdout)
+
+
+def encoding_cost(n: int) -> list[tuple[str, float, float]]:
     out = []
     fr = frames(n)
     for driver in ("sim", "maestro", "dynamixel", "ssc32", "line"):
@@ -105,35 +143,60 @@ def encoding_cost(n: int = 3000) -> list[tuple[str, float, float]]:
     return out
 
 
-def main() -> None:
+def ms(v: float) -> str:
+    return f"{v * 1e3:7.3f}"
+
+
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seconds", type=float, default=5.0, help="length of each lateness run (default 5; the issue asks 30)")
-    ap.add_argument("--rates", default="30,100,1000")
+    ap.add_argument("--quick", action="store_true", help="1 s per measurement, 1 kHz only (a smoke run: noisy)")
+    ap.add_argument("--seconds", type=float, default=None, help="length of each lateness run (default 10; quick 1)")
+    ap.add_argument("--rates", default=None, help="comma-separated Hz (default 30,100,1000; quick 1000)")
+    ap.add_argument("--child", nargs=3, metavar=("LOOP", "RATE", "SECONDS"), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    rates = [float(r) for r in args.rates.split(",")]
-    print(f"motor loop lateness, {args.seconds:g} s per run, {os.cpu_count()} cores")
-    print(f"{'load':<6} {'rate':>6}  {'ours p50':>9} {'p99':>8} {'max':>8} {'over':>5}   "
-          f"{'naive p50':>10} {'p99':>9} {'max':>9} {'over':>5}   {'p99 ratio':>9}")
+    if args.child:
+        kind, rate, seconds = args.child
+        print(json.dumps(run_loop(kind, float(rate), float(seconds))))
+        return 0
+    seconds = args.seconds if args.seconds is not None else (1.0 if args.quick else 10.0)
+    rates = [float(r) for r in (args.rates or ("1000" if args.quick else "30,100,1000")).split(",")]
+    print(f"motor loop lateness, {seconds:g} s per run, {os.cpu_count()} cores"
+          f"{' (quick: a smoke run, figures are noisy)' if args.quick else ''}")
+    print(f"goal: p99 <= {GOAL_P99 * 1e3:.1f} ms at 1 kHz with the other core busy; ratio = naive p99 / this p99")
+    print(f"{'load':<5} {'rate':>5} {'loop':<9} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} {'over':>5} "
+          f"{'wait cpu':>8} {'vs naive':>9}  goal")
+    worst = {}
     for load in ("idle", "busy"):
-        busy = None
-        if load == "busy":
-            busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load == "busy" else None
         try:
             for rate in rates:
-                ours = run_clock(rate, args.seconds)
-                naive = run_naive(rate, args.seconds)
-                ratio = naive["p99"] / ours["p99"] if ours["p99"] > 0 else float("inf")
-                ms = lambda v: f"{v * 1e3:7.3f}ms"  # noqa: E731
-                print(f"{load:<6} {rate:6g}  {ms(ours['p50']):>9} {ms(ours['p99']):>8} {ms(ours['max']):>8} {ours['overruns']:5d}   "
-                      f"{ms(naive['p50']):>10} {ms(naive['p99']):>9} {ms(naive['max']):>9} {naive['overruns']:5d}   {ratio:9.1f}x")
+                results = {kind: measure(kind, rate, seconds) for kind in LOOPS}
+                base = results["naive"].get("p99")
+                for kind, r in results.items():
+                    if "skipped" in r:
+                        print(f"{load:<5} {rate:5g} {kind:<9} {r['skipped']}")
+                        continue
+                    ratio = f"{base / r['p99']:8.1f}x" if base and r["p99"] > 0 and kind != "naive" else f"{'':>9}"
+                    goal = ""
+                    if rate == 1000 and load == "busy" and kind != "naive":
+                        goal = f"<= {GOAL_P99 * 1e3:.1f} ms: {'met' if r['p99'] <= GOAL_P99 else 'NOT met'}"
+                        worst[kind] = r["p99"]
+                    print(f"{load:<5} {rate:5g} {kind:<9} {ms(r['p50']):>8} {ms(r['p99']):>8} {ms(r['max']):>8} "
+                          f"{r['overruns']:5d} {r['wait_cpu']:7.0%} {ratio}  {goal}")
         finally:
             if busy is not None:
                 busy.kill()
                 busy.wait()
-    print("\nper-frame cost for the pet robot (10 DOFs): limiter + calibration + derivatives + encoding")
-    for driver, dt, nbytes in encoding_cost():
-        print(f"  {driver:<10} {dt * 1e6:8.1f} µs/frame  {nbytes:6.1f} bytes/frame")
+    if 1000.0 in rates and "fifo" not in worst:
+        print("note: SCHED_FIFO was not permitted here, so the motor process runs with normal scheduling"
+              " (see `use_realtime` in runtime/motor/clock.py for how to allow it)")
+    n = 600 if args.quick else 3000
+    print("\nper-frame cost for the pet robot (10 DOFs): limiter + calibration + derivatives + encoding"
+          " (goal: well under the 1 ms period at 1 kHz)")
+    for driver, dt, nbytes in encoding_cost(n):
+        print(f"  {driver:<10} {dt * 1e6:8.1f} µs/frame  {nbytes:6.1f} bytes/frame  ({dt * 1e3:.3f} of 1 ms)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

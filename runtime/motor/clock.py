@@ -1,17 +1,113 @@
-"""Time keeping: a fixed-rate loop on absolute deadlines.
+"""Time keeping: a fixed-rate loop on absolute deadlines, and the scheduling it runs under.
 
 Deadline k is ``t0 + k * period``, computed from the start time, never from the
 previous wake-up, so the loop cannot drift however late one frame is. A frame
 that starts more than one period late is an overrun: the missed deadlines are
 skipped (not run in a burst) and counted, and the frame index keeps counting
 real time. Lateness (wake-up minus deadline) is kept for p50/p99/max.
+
+Waiting is an absolute sleep (``clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)``
+on Linux: being preempted just before the call cannot stretch it) to `spin`
+before the deadline, then a poll of the clock. The spin is short on purpose:
+spinning a whole period burns a core, and under SCHED_FIFO runs into the
+kernel's real-time throttling. How precisely the sleep wakes is the
+scheduler's business: `use_realtime()` asks for SCHED_FIFO where permitted
+and otherwise shrinks the timer slack, and says which it got.
 """
 from __future__ import annotations
 
+import os
+import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
+
+# ---------------------------------------------------------------- scheduling
+
+PR_SET_TIMERSLACK = 29  # <linux/prctl.h>
+CLOCK_MONOTONIC = 1  # <linux/time.h>
+TIMER_ABSTIME = 1
+EINTR = 4
+RT_PRIORITY = 20  # above every normal task, below the kernel's interrupt threads (50)
+
+
+@dataclass(frozen=True)
+class Scheduling:
+    """What `use_realtime()` obtained for this process."""
+
+    realtime: bool  # SCHED_FIFO granted
+    priority: int  # its priority (0 when not real-time)
+    timer_slack_ns: int | None  # the timer slack set (None: left as it was)
+    note: str  # one line for the user: what was asked, what was granted, and how to get it
+
+    def line(self) -> str:
+        return self.note
+
+
+def _libc():
+    import ctypes
+    import ctypes.util
+
+    return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+
+
+def set_timer_slack(ns: int) -> bool:
+    """prctl(PR_SET_TIMERSLACK): how late the kernel may fire this thread's timers
+    to batch wake-ups (50 µs by default; a real-time thread has none)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        return _libc().prctl(PR_SET_TIMERSLACK, int(ns), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def use_realtime(priority: int = RT_PRIORITY, slack_ns: int = 1000) -> Scheduling:
+    """Ask for SCHED_FIFO at `priority` for the calling process; where that is not
+    permitted, keep the normal policy with a `slack_ns` timer slack. Never raises."""
+    slack = slack_ns if set_timer_slack(slack_ns) else None
+    if not hasattr(os, "sched_setscheduler"):
+        return Scheduling(False, 0, slack, f"motor loop: normal scheduling (no SCHED_FIFO on {sys.platform})")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, ValueError) as e:
+        why = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+        return Scheduling(False, 0, slack, (
+            f"motor loop: normal scheduling, SCHED_FIFO refused ({why}); timing at 1 kHz may jitter by a "
+            "millisecond under load. To allow it: run as a user with an `rtprio` limit "
+            "(/etc/security/limits.conf, `ulimit -r`), or give python CAP_SYS_NICE"))
+    return Scheduling(True, priority, slack, f"motor loop: SCHED_FIFO priority {priority}")
+
+
+class _AbsoluteSleep:
+    """Sleep until a CLOCK_MONOTONIC time, or None where that call is missing."""
+
+    def __init__(self):
+        import ctypes
+
+        self._fn = _libc().clock_nanosleep
+        self._ts_type = type("timespec", (ctypes.Structure,), {"_fields_": [("s", ctypes.c_long), ("ns", ctypes.c_long)]})
+        self._ts = self._ts_type()
+        self._ref = ctypes.byref(self._ts)
+
+    def __call__(self, until: float) -> None:
+        s = int(until)
+        self._ts.s, self._ts.ns = s, int((until - s) * 1e9)
+        while self._fn(CLOCK_MONOTONIC, TIMER_ABSTIME, self._ref, None) == EINTR:
+            pass  # a signal: Python runs its handler (Ctrl-C raises) at the next bytecode; then sleep on
+
+    @classmethod
+    def for_clock(cls, clock) -> "_AbsoluteSleep | None":
+        """Only for a clock that reads CLOCK_MONOTONIC (perf_counter and monotonic on Linux)."""
+        if not sys.platform.startswith("linux") or clock not in (time.perf_counter, time.monotonic):
+            return None
+        if "CLOCK_MONOTONIC)" not in time.get_clock_info(clock.__name__).implementation:
+            return None
+        try:
+            return cls()
+        except (OSError, AttributeError):
+            return None
 
 
 @dataclass(frozen=True)
@@ -50,17 +146,44 @@ class LatenessStats:
         return float(p50), float(p99)
 
 
+class WakeMargin:
+    """How long before a deadline to stop sleeping: a little more than the sleep's
+    recent p99 oversleep, between `floor` and `cap`.
+
+    Under SCHED_FIFO a sleep wakes within ~10 µs, so the spin (and its CPU) can
+    shrink to tens of µs; on a loaded machine with normal scheduling it stays
+    at the cap. It starts at the cap, and is re-estimated every `window` sleeps."""
+
+    def __init__(self, cap: float, floor: float = 20e-6, window: int = 512):
+        self.cap = cap
+        self.floor = min(floor, cap)
+        self.value = cap
+        self._errors = np.zeros(window)
+        self._n = 0
+
+    def observe(self, oversleep: float) -> None:
+        self._errors[self._n] = oversleep
+        self._n += 1
+        if self._n == len(self._errors):
+            self._n = 0
+            self.value = float(np.clip(1.25 * np.percentile(self._errors, 99), self.floor, self.cap))
+
+
 class FixedRateClock:
-    """``wait()`` returns at each deadline. `spin` seconds before a deadline it
-    stops sleeping and polls the clock (sleep alone wakes ~50-100 µs late)."""
+    """``wait()`` returns at each deadline. Up to `spin` seconds before a deadline
+    it stops sleeping and polls the clock (a sleep alone wakes tens of µs late, or
+    more on a loaded machine without real-time scheduling); the window adapts
+    to how late this machine's sleeps actually wake (`WakeMargin`)."""
 
     def __init__(self, rate: float, *, spin: float = 0.0002, clock=time.perf_counter):
         if not rate > 0:
             raise ValueError("rate must be > 0")
         self.rate = float(rate)
         self.period = 1.0 / self.rate
-        self.spin = spin
+        self.spin = min(spin, self.period / 2)  # never spin most of a period
+        self.margin = WakeMargin(self.spin)
         self.clock = clock
+        self._sleep_until = _AbsoluteSleep.for_clock(clock)
         self.t0 = None
         self.k = 0  # index of the next deadline
         self.frames = 0
@@ -81,10 +204,13 @@ class FixedRateClock:
         if self.t0 is None:
             self.start()
         target = self.deadline()
-        now = self.clock()
-        remaining = target - now
-        if remaining > self.spin:
-            time.sleep(remaining - self.spin)
+        wake = target - self.margin.value
+        if self.clock() < wake:
+            if self._sleep_until is not None:
+                self._sleep_until(wake)
+            elif (remaining := wake - self.clock()) > 0:
+                time.sleep(remaining)
+            self.margin.observe(self.clock() - wake)
         while (now := self.clock()) < target:
             pass
         late = now - target

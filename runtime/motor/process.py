@@ -26,7 +26,7 @@ import numpy as np
 
 from animotion.diagnostics import AnimotionError, DriverError
 
-from .clock import FixedRateClock
+from .clock import FixedRateClock, use_realtime
 from .layer import KILLED, MODE_CODES, RESET, RUN, STOPPING, WATCHDOG, MotorLayer
 from .rig import Rig
 
@@ -95,6 +95,13 @@ class MotorStats:
                 + (f"  reconnects {self.reconnects}" if self.reconnects else ""))
 
 
+def _realtime_start(event) -> None:
+    """The motor loop's scheduling: SCHED_FIFO where permitted; where not, say so once."""
+    sched = use_realtime()
+    if not sched.realtime:
+        event(sched.note)
+
+
 def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, watchdog: float, spin: float,
                 driver_kw: dict) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it asks us to stop
@@ -119,6 +126,7 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
     if positions is not None:
         layer.start_from(layer.cal.to_normalized(positions))
     evt_conn.send(("ready", ""))
+    _realtime_start(event)
     clock = FixedRateClock(rate, spin=spin)
     seq = 0.0
     last_fresh = time.monotonic()
