@@ -1,17 +1,35 @@
-"""Lint + compile a generated program of 1000 actions and 100 behaviours.
+"""Front-end speed: start-up as whole processes, lint + compile, and linear-time diagnostics.
 
-    python benchmarks/compile.py
+    python benchmarks/compile.py [--quick]
 
-Prints the total time (target: under 1 s), the share spent parsing, and a
-baseline measured in the same run: the same text parsed by Lark's Earley
-parser with the same grammar (what you get from Lark without `parser="lalr"`).
-The grammar is built before timing starts (once per process, cached).
+Each figure is printed beside its goal, with a ratio against a baseline
+measured in the same run:
+
+- whole processes (median of several runs; `--quick` fewer): `animotion --help`
+  (goal 150 ms), `animotion lint library/pet.act` (250 ms) and compiling the
+  generated 1000-action program (1 s), each against `python -c "import numpy"`
+  (the goal behind them: within 100 ms of it);
+- the parser ready in a process: loading the committed tables, against the
+  strict grammar build every process used to pay;
+- lint + compile of the 1000-action program in-process, against Lark's Earley
+  parser on the same text;
+- diagnostics in linear time: a program with n unused functions (n warnings)
+  and one with 10 n; goal: 10x the input takes at most 12x the time.
 """
 from __future__ import annotations
 
+import argparse
+import os
 import random
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
+ROOT = Path(__file__).resolve().parent.parent
 N_DOFS, N_ACTIONS, N_BEHAVIOURS = 12, 1000, 100
 
 
@@ -39,17 +57,83 @@ def generate(seed: int = 0) -> str:
     return "\n".join(out) + "\n"
 
 
-def main() -> None:
+def unused_functions(n: int) -> str:
+    """A valid program with `n` functions nothing uses: n W-warnings to report."""
+    out = ["robot r {", "    dof A absolute rest 0.5", "}", "action MOVE { (A, 0.2, 0.8, rsin) }",
+           "behaviour GO { [MOVE, 1.0] }"]
+    out += [f"function F{i} = rsin(t / 3)" for i in range(n)]
+    return "\n".join(out) + "\n"
+
+
+def children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def whole_process(argv: list[str], runs: int) -> tuple[float, float]:
+    """Median wall and CPU seconds of `argv` as a fresh process, after one warm-up run."""
+    walls, cpus = [], []
+    for i in range(runs + 1):
+        t0, c0 = time.perf_counter(), children_cpu()
+        subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+        if i:
+            walls.append(time.perf_counter() - t0)
+            cpus.append(children_cpu() - c0)
+    return statistics.median(walls), statistics.median(cpus)
+
+
+def row(label: str, value: float, goal: float | None, base: float | None, base_label: str, unit: str = "ms") -> None:
+    scale = 1e3 if unit == "ms" else 1.0
+    g = f"goal <= {goal * scale:.4g} {unit}: {'met' if value <= goal else 'NOT met'}" if goal is not None else ""
+    r = f"{value / base:5.2f}x {base_label}" if base else ""
+    print(f"  {label:<44} {value * scale:8.1f} {unit}   {g:<28} {r}")
+
+
+def report_startup(runs: int, tmp: Path) -> None:
+    py = sys.executable
+    bench = tmp / "bench.act"
+    bench.write_text(generate())
+    numpy, numpy_cpu = whole_process([py, "-c", "import numpy"], runs)
+    print(f"whole processes, median of {runs} wall times (baseline: `python -c \"import numpy\"` = {numpy * 1e3:.0f} ms,"
+          f" cpu {numpy_cpu * 1e3:.0f} ms)")
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        print("  note: PYTHONDONTWRITEBYTECODE is set, so this checkout's modules are compiled anew in every"
+              " process (an installed package has its .pyc)")
+    cli = [py, "-m", "animotion"]
+    # (label, arguments, wall goal, cpu goal); a start-up's cpu goal: numpy's own + 100 ms
+    cases = [("animotion --help", ["--help"], 0.150, numpy_cpu + 0.100),
+             ("animotion lint library/pet.act", ["lint", str(ROOT / "library" / "pet.act")], 0.250, numpy_cpu + 0.100),
+             (f"animotion compile ({N_ACTIONS} actions)", ["compile", str(bench), "-o", str(tmp / "bench.plan")], 1.0, 1.0)]
+    for label, args, goal, cpu_goal in cases:
+        wall, cpu = whole_process([*cli, *args], runs)
+        row(label, wall, goal, numpy, "import numpy")
+        row("  its cpu time", cpu, cpu_goal, numpy_cpu, "numpy's cpu")
+
+
+def report_parser() -> None:
+    from lark import Lark
+
+    from animotion.grammar import act_tables, tables
+
+    t0 = time.perf_counter()
+    Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
+    load = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    tables.build_strict()
+    build = time.perf_counter() - t0
+    print("parser ready, in-process (baseline: the strict grammar build each process used to run)")
+    row("load the committed tables", load, None, build, "strict build")
+    row("strict build (interegular collision check)", build, None, None, "")
+
+
+def report_compile() -> None:
     from lark import Lark
 
     from animotion.compiler import compile_source
     from animotion.dsl import grammar, parse
 
     text = generate()
-    t0 = time.perf_counter()
     grammar()
-    build = time.perf_counter() - t0
-
     t0 = time.perf_counter()
     result = compile_source(text, "<bench>")
     total = time.perf_counter() - t0
@@ -57,21 +141,55 @@ def main() -> None:
     t0 = time.perf_counter()
     parse(text, "<bench>")
     parsing = time.perf_counter() - t0
-
     earley = Lark.open_from_package("animotion.grammar", "act.lark", parser="earley", propagate_positions=True)
     t0 = time.perf_counter()
     earley.parse(text)
     baseline = time.perf_counter() - t0
-
     plan = result.plan
-    print(f"program: {len(text.splitlines())} lines, {plan.n_actions} actions, {plan.n_behaviours} behaviours,"
-          f" {len(plan.prog_start)} distinct programs, {len(result.diagnostics)} lint warnings")
-    print(f"grammar build (once per process, not counted): {build * 1e3:.0f} ms")
-    print(f"lint + compile: {total * 1e3:.0f} ms (target < 1000 ms)")
-    print(f"  of which parsing: {parsing * 1e3:.0f} ms ({parsing / total:.0%})")
-    print(f"baseline, Lark Earley parse of the same text: {baseline * 1e3:.0f} ms"
-          f" -> LALR lint + compile is {baseline / total:.1f}x faster")
+    print(f"lint + compile in-process: {len(text.splitlines())} lines, {plan.n_actions} actions, "
+          f"{plan.n_behaviours} behaviours, {len(result.diagnostics)} lint warnings")
+    row("lint + compile", total, 1.0, baseline, "Earley parse alone")
+    print(f"  {'  of which parsing':<44} {parsing * 1e3:8.1f} ms   ({parsing / total:.0%})")
+
+
+def report_scaling(n: int, repeats: int) -> None:
+    from animotion.compiler import compile_source
+    from animotion.diagnostics import format_text
+
+    def lint(k: int) -> float:
+        text = unused_functions(k)
+        best = float("inf")
+        for _ in range(repeats):  # the best of a few: this machine's noise only ever adds time
+            t0 = time.perf_counter()
+            result = compile_source(text, "u.act")
+            out = format_text(result.diagnostics, result.sources)
+            best = min(best, time.perf_counter() - t0)
+            assert out.count("warning[") >= k, "expected a warning per unused function"
+        return best
+
+    lint(n // 10)  # warm caches
+    small, big = lint(n), lint(10 * n)
+    print(f"diagnostics in linear time: lint and print n = {n} and 10 n = {10 * n} unused functions"
+          f" (best of {repeats})")
+    row(f"n = {n}", small, None, None, "", unit="s")
+    print(f"  {f'10 n = {10 * n}':<44} {big:8.2f} s    "
+          f"{'goal <= 12x n: ' + ('met' if big <= 12 * small else 'NOT met'):<28} {big / small:5.2f}x n")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="fewer runs, smaller inputs (a smoke run: noisy figures)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        report_startup(2 if args.quick else 7, Path(tmp))
+    print()
+    report_parser()
+    print()
+    report_compile()
+    print()
+    report_scaling(400 if args.quick else 1600, 2 if args.quick else 3)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -1,6 +1,9 @@
 """Run every benchmark: `python benchmarks/run.py [--quick]`.
 
-Each benchmark measures its own baseline in the same run and prints ratios.
+Each benchmark measures its own baseline in the same run and prints each
+figure beside its goal with a ratio. `--quick` runs each in its quick form (a
+smoke run: it must finish; its figures are noisy). Arguments are passed on to
+every benchmark, so each accepts `--quick`. Exit status 1 if any benchmark failed.
 """
 from __future__ import annotations
 
@@ -9,7 +12,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["compile.py", "runtime.py", "filterbank.py", "motor.py"]
+ORDER = ["compile.py", "files.py", "runtime.py", "filterbank.py", "motor.py"]
 
 
 def main() -> int:
@@ -18,6 +21,8 @@ def main() -> int:
     for name in ORDER:
         script = HERE / name
         if not script.exists():
+            print(f"\n=== {name}: missing ===", flush=True)
+            failed.append(name)
             continue
         print(f"\n=== {name} ===", flush=True)
         rc = subprocess.call([sys.executable, str(script), *args])
