@@ -124,6 +124,7 @@ def test_end_to_end_against_emulated_bus():
             mp.stop()
         finally:
             mp.terminate()
+        bus.settle()  # the motor process may exit before the emulator has read its last bytes
         insts = list(bus.instructions)
         writes = list(bus.writes)
         servos = bus.servos
@@ -159,6 +160,7 @@ def test_kill_turns_torque_off():
             time.sleep(0.2)
         finally:
             mp.stop()
+        bus.settle()
         servos = bus.servos
         writes = list(bus.writes)
     assert not any(s.torque for s in servos.values())

@@ -45,6 +45,7 @@ def test_end_to_end_against_board():
             mp.stop()
         finally:
             mp.terminate()
+        board.settle()  # the motor process may exit before the emulator has read its last line
         lines = list(board.lines)
         assert board.bad == 0
         outputs = dict(board.outputs)

@@ -128,6 +128,7 @@ def test_end_to_end_against_emulator():
             mp.stop()
         finally:
             mp.terminate()
+        dev.settle()  # the motor process may exit before the emulator has read its last bytes
         cmds = list(dev.commands)
     kinds = [c[0] for c in cmds]
     # start-up: Get Errors, then Get Position for every channel, accel 0 for all
@@ -194,6 +195,7 @@ def test_kill_releases_servos_and_stops_wheels():
             after = dev.commands[n:]
         finally:
             mp.stop()
+        dev.settle()
         targets = _last_targets(dev.commands)
     wheels = {d.channel: round((d.min + d.max) / 2) for d in rig.dofs if d.kind == 1}
     for d in rig.dofs:

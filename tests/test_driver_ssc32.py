@@ -61,6 +61,7 @@ def test_end_to_end_against_emulator():
             mp.stop()
         finally:
             mp.terminate()
+        board.settle()  # the motor process may exit before the emulator has read its last move
         moves = list(board.moves)
     assert moves[0][1] is None and all(t == 33 for _, t in moves[1:])
     for pulses, _ in moves:

@@ -11,6 +11,7 @@ import os
 import select
 import sys
 import threading
+import time
 import tty
 
 
@@ -48,6 +49,23 @@ class PtyDevice(threading.Thread):
                 reply = self.handle(data)
             if reply and not self.silent:
                 os.write(self.master, reply)
+
+    def settle(self, quiet: float = 0.1, timeout: float = 5.0) -> None:
+        """Return once every byte the host wrote has been handled and none has come
+        for `quiet` seconds (at most `timeout`): the host process may exit before this
+        thread has read its last bytes from the pty, so a test reads what the device
+        got only after this."""
+        end = time.monotonic() + timeout
+        seen, since = -1, time.monotonic()
+        while time.monotonic() < end:
+            with self._lock:
+                n = len(self.received)
+                pending = bool(select.select([self.master], [], [], 0)[0])
+            if n != seen or pending:
+                seen, since = n, time.monotonic()
+            elif time.monotonic() - since >= quiet:
+                return
+            time.sleep(0.01)
 
     def stop(self) -> None:
         self._halt.set()
