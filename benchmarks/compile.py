@@ -21,13 +21,12 @@ from __future__ import annotations
 import argparse
 import os
 import random
-import resource
-import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from processes import whole_process
 
 ROOT = Path(__file__).resolve().parent.parent
 N_DOFS, N_ACTIONS, N_BEHAVIOURS = 12, 1000, 100
@@ -65,23 +64,6 @@ def unused_functions(n: int) -> str:
     return "\n".join(out) + "\n"
 
 
-def children_cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
-def whole_process(argv: list[str], runs: int) -> tuple[float, float]:
-    """Median wall and CPU seconds of `argv` as a fresh process, after one warm-up run."""
-    walls, cpus = [], []
-    for i in range(runs + 1):
-        t0, c0 = time.perf_counter(), children_cpu()
-        subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
-        if i:
-            walls.append(time.perf_counter() - t0)
-            cpus.append(children_cpu() - c0)
-    return statistics.median(walls), statistics.median(cpus)
-
-
 def row(label: str, value: float, goal: float | None, base: float | None, base_label: str, unit: str = "ms") -> None:
     scale = 1e3 if unit == "ms" else 1.0
     g = f"goal <= {goal * scale:.4g} {unit}: {'met' if value <= goal else 'NOT met'}" if goal is not None else ""
@@ -93,7 +75,7 @@ def report_startup(runs: int, tmp: Path) -> None:
     py = sys.executable
     bench = tmp / "bench.act"
     bench.write_text(generate())
-    numpy, numpy_cpu = whole_process([py, "-c", "import numpy"], runs)
+    numpy, numpy_cpu = whole_process([py, "-c", "import numpy"], runs, cwd=ROOT)
     print(f"whole processes, median of {runs} wall times (baseline: `python -c \"import numpy\"` = {numpy * 1e3:.0f} ms,"
           f" cpu {numpy_cpu * 1e3:.0f} ms)")
     if os.environ.get("PYTHONDONTWRITEBYTECODE"):
@@ -105,7 +87,7 @@ def report_startup(runs: int, tmp: Path) -> None:
              ("animotion lint library/pet.act", ["lint", str(ROOT / "library" / "pet.act")], 0.250, numpy_cpu + 0.100),
              (f"animotion compile ({N_ACTIONS} actions)", ["compile", str(bench), "-o", str(tmp / "bench.plan")], 1.0, 1.0)]
     for label, args, goal, cpu_goal in cases:
-        wall, cpu = whole_process([*cli, *args], runs)
+        wall, cpu = whole_process([*cli, *args], runs, cwd=ROOT)
         row(label, wall, goal, numpy, "import numpy")
         row("  its cpu time", cpu, cpu_goal, numpy_cpu, "numpy's cpu")
 

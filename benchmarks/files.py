@@ -13,15 +13,14 @@ same number of bytes with `ndarray.tofile` (the disk's speed here).
 from __future__ import annotations
 
 import argparse
-import resource
-import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from processes import whole_process
 
 SOURCE = """
 robot r {
@@ -36,24 +35,12 @@ behaviour GO { [SWAY, 1.0] }
 GOAL_NPZ_HOUR = 2.0  # s, whole process, one hour at 1 kHz, default options
 
 
-def children_cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
 def render(act: Path, out: Path, seconds: float, extra: list[str], runs: int) -> tuple[float, float, int]:
     """Median wall and CPU time of the whole `animotion render` process, and the file's size."""
     argv = [sys.executable, "-m", "animotion", "render", str(act), "--behaviour", "GO",
             "--duration", f"{seconds:g}", "--rate", "1000", "-o", str(out), *extra]
-    walls, cpus = [], []
-    for _ in range(runs):
-        t0, c0 = time.perf_counter(), children_cpu()
-        proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        walls.append(time.perf_counter() - t0)
-        cpus.append(children_cpu() - c0)
-        if proc.returncode != 0:
-            raise SystemExit(f"render failed: {proc.stderr.strip()}")
-    return statistics.median(walls), statistics.median(cpus), out.stat().st_size
+    wall, cpu = whole_process(argv, runs, warmup=0)
+    return wall, cpu, out.stat().st_size
 
 
 def disk_reference(path: Path, nbytes: int) -> float:
