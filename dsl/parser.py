@@ -25,6 +25,7 @@ def grammar() -> Lark:
 
     text = tables.grammar_text()
     if act_tables.GRAMMAR == text and act_tables.LARK_VERSION == lark.__version__:
+        # the loader Lark's standalone parsers call; used only with the Lark that wrote the tables
         return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
     return tables.build_strict(text)
 
