@@ -4,8 +4,9 @@ Both go through `_replacing` — the one place a render file is opened — which
 writes a temporary file beside the output and renames it over the output only
 when the writer finished, so an error or Ctrl-C never leaves half a file.
 
-NPZ is uncompressed by default: a render is smooth floating-point noise to
-zlib, which spends seconds to save a few percent; `compress=True` opts in.
+NPZ is uncompressed by default: zlib on floating-point motion takes several
+times longer than the disk does (an hour at 1 kHz: seconds, not one) for a file
+about half the size; `compress=True` opts in.
 `dtype="float32"` halves the file; the times `t` stay float64 so that every
 frame time stays exact however long the render.
 """

@@ -39,7 +39,7 @@ def progress_bar(label: str, length: int, show: bool) -> Iterator[Callable[[int,
 @click.option("--tempo-warp", type=float, default=1.0, show_default=True, callback=positive, help="Seconds tempo matching takes to pull an action's phase onto the master clock.")
 @click.option("--format", "fmt", type=click.Choice(["csv", "npz"]), default=None, help="Default: from the -o suffix.")
 @click.option("--compress/--no-compress", default=False, show_default=True,
-              help="NPZ: zlib-compress the arrays (slow, and saves little on smooth motion).")
+              help="NPZ: zlib-compress the arrays (about half the size, several times slower to write).")
 @click.option("--dtype", type=click.Choice(["float64", "float32"]), default="float64", show_default=True,
               help="NPZ: the type of `values` and `activations` (`t` stays float64).")
 @click.option("-o", "--output", required=True, metavar="OUT", help="Output file ('-' for CSV on stdout).")
