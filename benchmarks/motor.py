@@ -9,9 +9,10 @@ one real frame of work per period (limiter, calibration, derivative cache,
 Maestro encoding into a null port), idle and with a busy-loop process on the
 other core. Lateness is wake-up minus deadline. The loops compared, in one run:
 
-- naive:    work, then ``time.sleep(period)`` — the baseline; it drifts;
+- naive:    work, then ``time.sleep(period)``; it drifts without bound;
 - relative: FixedRateClock with a relative ``time.sleep`` and normal scheduling
-            (the clock before absolute sleeps and `use_realtime`);
+            (the clock before absolute sleeps and `use_realtime`): the baseline
+            the ratios are against;
 - absolute: FixedRateClock as the motor process uses it, normal scheduling,
             1 µs timer slack;
 - fifo:     the same under SCHED_FIFO (what the motor process asks for),
@@ -162,21 +163,22 @@ def main() -> int:
     rates = [float(r) for r in (args.rates or ("1000" if args.quick else "30,100,1000")).split(",")]
     print(f"motor loop lateness, {seconds:g} s per run, {os.cpu_count()} cores"
           f"{' (quick: a smoke run, figures are noisy)' if args.quick else ''}")
-    print(f"goal: p99 <= {GOAL_P99 * 1e3:.1f} ms at 1 kHz with the other core busy; ratio = naive p99 / this p99")
+    print(f"goal: p99 <= {GOAL_P99 * 1e3:.1f} ms at 1 kHz with the other core busy;"
+          " ratio = p99 of the old clock (`relative`) / this p99; naive drifts without bound")
     print(f"{'load':<5} {'rate':>5} {'loop':<9} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} {'over':>5} "
-          f"{'wait cpu':>8} {'vs naive':>9}  goal")
+          f"{'wait cpu':>8} {'vs old':>9}  goal")
     worst = {}
     for load in ("idle", "busy"):
         busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load == "busy" else None
         try:
             for rate in rates:
                 results = {kind: measure(kind, rate, seconds) for kind in LOOPS}
-                base = results["naive"].get("p99")
+                base = results["relative"].get("p99")
                 for kind, r in results.items():
                     if "skipped" in r:
                         print(f"{load:<5} {rate:5g} {kind:<9} {r['skipped']}")
                         continue
-                    ratio = f"{base / r['p99']:8.1f}x" if base and r["p99"] > 0 and kind != "naive" else f"{'':>9}"
+                    ratio = f"{base / r['p99']:8.2f}x" if base and r["p99"] > 0 and kind != "naive" else f"{'':>9}"
                     goal = ""
                     if rate == 1000 and load == "busy" and kind != "naive":
                         goal = f"<= {GOAL_P99 * 1e3:.1f} ms: {'met' if r['p99'] <= GOAL_P99 else 'NOT met'}"
