@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from functools import cache, lru_cache
 from typing import Callable, Iterable, Mapping
 
-from animotion.diagnostics import Diagnostic, Span, warning
+from animotion.diagnostics import Diagnostic, Span, source_lines, warning
 
 from .model import Model
 
@@ -77,16 +77,19 @@ def noqa_codes(line: str) -> set[str] | None:
     return {c.strip().upper() for c in codes.split(",")} if codes else set()
 
 
-@lru_cache(maxsize=16)
-def _noqa_lines(text: str) -> dict[int, set[str]]:
-    """Line number -> the codes its `# noqa` silences; read once per source, not once per warning."""
-    if "noqa" not in text:
+@lru_cache(maxsize=8)
+def noqa_lines(text: str) -> dict[int, set[str]]:
+    """Line number -> the codes its `# noqa` silences (empty: all), for the lines that have one.
+
+    Built once per source text, so checking n warnings costs one scan, not n."""
+    if "noqa" not in text.lower():
         return {}
-    found = {}
-    for i, line in enumerate(text.split("\n")):
-        if "noqa" in line and (codes := noqa_codes(line)) is not None:
-            found[i + 1] = codes
-    return found
+    out: dict[int, set[str]] = {}
+    for n, line in enumerate(source_lines(text), 1):
+        codes = noqa_codes(line) if "noqa" in line.lower() else None
+        if codes is not None:
+            out[n] = codes
+    return out
 
 
 def suppressed(d: Diagnostic, sources: Mapping[str, str]) -> bool:
@@ -95,7 +98,7 @@ def suppressed(d: Diagnostic, sources: Mapping[str, str]) -> bool:
     text = sources.get(d.span.path)
     if not text:
         return False
-    codes = _noqa_lines(text).get(d.span.line)
+    codes = noqa_lines(text).get(d.span.line)
     return codes is not None and (not codes or d.code in codes)
 
 

@@ -3,10 +3,12 @@ from __future__ import annotations
 
 from functools import cache
 
+import lark
 from lark import Lark
 from lark.exceptions import UnexpectedInput, VisitError
 
 from animotion.diagnostics import Diagnostic, Span, error
+from animotion.grammar import tables
 
 from . import ast
 from .messages import Vocabulary, syntax_diagnostic
@@ -17,10 +19,15 @@ from .transform import ToAst
 
 @cache
 def grammar() -> Lark:
-    """The LALR parser, built once per process from the packaged grammar."""
-    return Lark.open_from_package(
-        "animotion.grammar", "act.lark", parser="lalr", propagate_positions=True, strict=True, maybe_placeholders=True
-    )
+    """The LALR parser, once per process: loaded from the committed tables when they
+    match the packaged grammar and this Lark, else built from the grammar (slow)."""
+    from animotion.grammar import act_tables
+
+    text = tables.grammar_text()
+    if act_tables.GRAMMAR == text and act_tables.LARK_VERSION == lark.__version__:
+        # the loader Lark's standalone parsers call; used only with the Lark that wrote the tables
+        return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
+    return tables.build_strict(text)
 
 
 @cache
