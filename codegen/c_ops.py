@@ -5,22 +5,23 @@ for an op without a C form, and a test checks that the two tables match and
 that each form computes what the numpy kernel computes. The helpers named here
 (`anim_rsin` …) are defined in `c/anim_core.c`.
 
-Placeholders: {a} {b} {c} are argument registers (or, for `table` ops, {index}
-is the noise table / trigger and {b} the argument register); {const} is the
-constant's C literal; {shape} calls the trigger's shape program.
+Each form is the value of one instruction (op, dst, a, b, c) in the C
+interpreter `anim_run`. Placeholders: {a} {b} {c} are argument registers (for
+`table` ops {index} is the noise table / trigger and {b} the argument
+register); {const} is the constant; `t` is the program's time, `in` the inputs.
 """
 from __future__ import annotations
 
 import math
 
-from animotion.runtime.ops import OPS, OpSpec
+from animotion.runtime.ops import OPS
 
 C_FORMS: dict[str, str] = {
     "const": "{const}",
     "time": "t",
     "input": "in[{index}]",
     "noise": "anim_noise({index}, {b})",
-    "trigger": "{shape}(anim_trig_phase({index}, {b}), in)",
+    "trigger": "anim_run_shape({index}, anim_trig_phase({index}, {b}), in)",
     "neg": "-{a}",
     "abs": "anim_abs({a})",
     "rsin": "anim_rsin({a})",
@@ -54,17 +55,15 @@ def c_float(x: float) -> str:
     return f"{x:.9e}f"
 
 
-def c_expression(spec: OpSpec, a: int, b: int, c: int, *, consts, shape: str = "") -> str:
-    """The right-hand side of `r{dst} = …;` for one instruction (op, dst, a, b, c)."""
+def c_case(opcode: int) -> str:
+    """The interpreter's `case` for opcode (an index into OPS)."""
+    spec = OPS[opcode]
     try:
         form = C_FORMS[spec.name]
     except KeyError:
         raise NotImplementedError(f"operation {spec.name!r} has no C form (add it to codegen/c_ops.py)") from None
-    if spec.kind in ("unary", "binary", "ternary"):
-        return form.format(a=f"r{a}", b=f"r{b}", c=f"r{c}")
-    if spec.kind == "const":
-        return form.format(const=c_float(consts[a]))
-    return form.format(index=a, b=f"r{b}", shape=shape)
+    value = form.format(a="r[i.a]", b="r[i.b]", c="r[i.c]", index="i.a", const="ANIM_F(anim_consts[i.a])")
+    return f"        case {opcode}: v = {value}; break; /* {spec.name} */"
 
 
 def missing_forms() -> list[str]:

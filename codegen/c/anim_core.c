@@ -78,6 +78,7 @@ static struct {
 #endif
 #if ANIM_NK
     uint64_t noise_key[ANIM_NK];
+    struct { uint8_t cell, valid; float g0, g1; } noise_cache[ANIM_NK]; /* the last cell's gradients */
 #endif
 #if ANIM_NG
     anim_trigger trig[ANIM_NG];
@@ -101,7 +102,14 @@ static float anim_noise(uint8_t k, float t) {
     if (!(t > -8388608.0f && t < 8388608.0f)) return (t - t == 0.0f) ? 0.5f : t - t; /* f = 0 there; NaN stays NaN */
     float cell = anim_floor(t), f = t - cell;
     int32_t i = (int32_t)cell;
-    float g0 = anim_gradient(k, i), g1 = anim_gradient(k, i + 1), omf = 1.0f - f;
+    uint8_t c = (uint8_t)((uint32_t)i & (ANIM_NOISE_PERIOD - 1u));
+    if (!S.noise_cache[k].valid || S.noise_cache[k].cell != c) { /* hashing is slow on an 8-bit CPU: once per cell */
+        S.noise_cache[k].g0 = anim_gradient(k, i);
+        S.noise_cache[k].g1 = anim_gradient(k, i + 1);
+        S.noise_cache[k].cell = c;
+        S.noise_cache[k].valid = 1;
+    }
+    float g0 = S.noise_cache[k].g0, g1 = S.noise_cache[k].g1, omf = 1.0f - f;
     g0 *= omf; g1 *= f; g0 -= g1; g0 *= f; g0 *= omf; g0 *= 2.0f; g0 += 0.5f;
     return g0;
 }
@@ -277,7 +285,7 @@ void anim_init(uint32_t seed) {
 #endif
 #if ANIM_NK
     for (uint8_t k = 0; k < ANIM_NK; k++)
-        S.noise_key[k] = anim_key(0x6E6F697365ULL, seed, ((uint64_t)ANIM_U32(anim_noise_seed[k][1]) << 32) | ANIM_U32(anim_noise_seed[k][0]));
+        S.noise_cache[k].valid = 0, S.noise_key[k] = anim_key(0x6E6F697365ULL, seed, ((uint64_t)ANIM_U32(anim_noise_seed[k][1]) << 32) | ANIM_U32(anim_noise_seed[k][0]));
 #endif
 #if ANIM_NG
     for (uint8_t g = 0; g < ANIM_NG; g++) {
@@ -298,7 +306,75 @@ void anim_init(uint32_t seed) {
 #endif
 }
 
-static void anim_compose(float t, const float *in, float *out);
+/* ---- programs (runtime/programs.py): a register machine over the plan's code ---- */
+static float anim_run(uint16_t p, float t, const float *in);
+#if ANIM_NG
+static float anim_run_shape(uint8_t g, float u, const float *in) { return anim_run(ANIM_W(anim_trig_shape[g]), u, in); }
+#endif
+
+static float anim_run(uint16_t p, float t, const float *in) {
+    float r[ANIM_NREG];
+    uint16_t k = ANIM_W(anim_prog_start[p]), end = k + ANIM_W(anim_prog_len[p]);
+    (void)t; (void)in;
+    for (; k < end; k++) {
+        anim_insn i;
+        ANIM_COPY(&i, &anim_code[k], sizeof i);
+        float v;
+        switch (i.op) { /* one case per op of the registry, from codegen/c_ops.py */
+/*@OP_CASES@*/
+        default: v = 0.0f / 0.0f; break; /* unreachable: the exporter knows every op */
+        }
+        r[i.dst] = v;
+    }
+    return r[ANIM_B(anim_prog_out[p])];
+}
+
+/* ---- the motion compositor (runtime/compositor.py, same operation order) ---- */
+static void anim_compose(float t, const float *in, float *out) {
+    float act[ANIM_NB], pres[ANIM_NB], num[ANIM_NDOF], den[ANIM_NDOF];
+    uint8_t b, d;
+    uint16_t j;
+    for (b = 0; b < ANIM_NB; b++) {
+        act[b] = anim_max(anim_pos(&S.act[b], t), 0.0f);
+        pres[b] = anim_unit(anim_pos(&S.presence[b], t));
+    }
+#if ANIM_NINH
+    { /* lateral inhibition: every factor from the activations before any is applied */
+        float fac[ANIM_NB];
+        for (b = 0; b < ANIM_NB; b++) fac[b] = 1.0f;
+        for (j = 0; j < ANIM_NINH; j++)
+            fac[ANIM_B(anim_inh_to[j])] *= 1.0f - anim_smoothstep(ANIM_F(anim_inh_k[j]) * act[ANIM_B(anim_inh_from[j])]);
+        for (b = 0; b < ANIM_NB; b++) { act[b] *= fac[b]; pres[b] *= fac[b]; }
+    }
+#endif
+    for (d = 0; d < ANIM_NDOF; d++) { num[d] = 0.0f; den[d] = 0.0f; }
+    uint16_t k = 0; /* into the weight list, which is sorted by action */
+    for (uint8_t a = 0; a < ANIM_NA; a++) {
+        float wa = 0.0f;
+        for (; k < ANIM_NW && ANIM_B(anim_w_action[k]) == a; k++) wa += act[ANIM_B(anim_w_behaviour[k])] * ANIM_F(anim_w[k]);
+        if (!(wa > 0.0f)) continue;
+        float ph = anim_phase(a, t);
+        for (j = ANIM_W(anim_map_start[a]); j < ANIM_W(anim_map_start[a + 1]); j++) {
+            float lo = anim_run(ANIM_W(anim_map_low[j]), ph, in), hi = anim_run(ANIM_W(anim_map_high[j]), ph, in);
+            float v = lo + (hi - lo) * anim_run(ANIM_W(anim_map_func[j]), ph, in);
+            v *= wa;
+            d = ANIM_B(anim_map_dof[j]);
+            num[d] += v;
+            den[d] += wa;
+        }
+    }
+    /* the convex sum; coverage eases uncovered DOFs to rest; nothing outside the limits or NaN leaves */
+    for (d = 0; d < ANIM_NDOF; d++) {
+        float rest = ANIM_F(anim_rest_pose[d]), x = den[d] > 0.0f ? num[d] / den[d] : rest, u = 0.0f;
+        for (b = 0; b < ANIM_NB; b++)
+            if (ANIM_B(anim_covers[b][d])) u += pres[b];
+        u = anim_min(u, 1.0f);
+        float kappa = 1.0f - (1.0f - u) * (1.0f - u);
+        if (!(kappa >= 1.0f)) x = rest + kappa * (x - rest);
+        if (!(x - x == 0.0f)) x = rest;
+        out[d] = anim_clamp(x, ANIM_F(anim_lo[d]), ANIM_F(anim_hi[d]));
+    }
+}
 
 void anim_step(float t, float out[]) {
     if (!(t >= S.now)) t = S.now; /* time never runs backwards (NaN too) */
