@@ -67,20 +67,16 @@ def c_name(name: str) -> str:
 
 
 def _array(ctype: str, name: str, values, fmt=str) -> str:
-    vals = list(values)
-    if not vals:
-        return f"/* {name}: none */"
-    return f"static const {ctype} {name}[{len(vals)}] ANIM_ROM = {{{', '.join(fmt(v) for v in vals)}}};"
+    vals = list(values) or [0]  # C has no empty arrays: a placeholder nothing reads
+    return f"ANIM_UNUSED static const {ctype} {name}[{len(vals)}] ANIM_ROM = {{{', '.join(fmt(v) for v in vals)}}};"
 
 
 def _seed_pairs(name: str, seeds: np.ndarray) -> str:
-    if len(seeds) == 0:
-        return f"/* {name}: none */"
-    rows = []
+    rows = [] if len(seeds) else ["{0UL, 0UL}"]
     for s in seeds:
         u = int(s) & 0xFFFFFFFFFFFFFFFF
         rows.append(f"{{0x{u & 0xFFFFFFFF:08X}UL, 0x{u >> 32:08X}UL}}")
-    return f"static const uint32_t {name}[{len(rows)}][2] ANIM_ROM = {{{', '.join(rows)}}};"
+    return f"ANIM_UNUSED static const uint32_t {name}[{len(rows)}][2] ANIM_ROM = {{{', '.join(rows)}}};"
 
 
 def _tables(plan: Plan) -> str:
@@ -109,7 +105,7 @@ def _tables(plan: Plan) -> str:
     ]
     if len(plan.drive_names):
         rows = ", ".join("{" + ", ".join(str(int(v)) for v in row) + "}" for row in plan.drive_sated)
-        parts.append(f"static const uint8_t anim_sated[{len(plan.drive_names)}][{plan.n_behaviours}] ANIM_ROM = {{{rows}}};")
+        parts.append(f"ANIM_UNUSED static const uint8_t anim_sated[{len(plan.drive_names)}][{plan.n_behaviours}] ANIM_ROM = {{{rows}}};")
     return "\n".join(parts)
 
 
@@ -121,7 +117,7 @@ def _programs(plan: Plan) -> str:
     rows = ", ".join(f"{{{op}, {dst}, {a}, {b}, {c}}}" for op, dst, a, b, c in code)
     consts = plan.consts if len(plan.consts) else np.zeros(1)
     return "\n".join([
-        f"static const anim_insn anim_code[{max(len(code), 1)}] ANIM_ROM = {{{rows or '{0, 0, 0, 0, 0}'}}};",
+        f"ANIM_UNUSED static const anim_insn anim_code[{max(len(code), 1)}] ANIM_ROM = {{{rows or '{0, 0, 0, 0, 0}'}}};",
         _array("float", "anim_consts", consts, c_float),
         _array("uint16_t", "anim_prog_start", plan.prog_start),
         _array("uint16_t", "anim_prog_len", plan.prog_len),
@@ -161,7 +157,7 @@ def _compositor(plan: Plan) -> str:
         _array("uint16_t", "anim_map_low", low),
         _array("uint16_t", "anim_map_high", high),
         _array("uint16_t", "anim_map_func", func),
-        f"static const uint8_t anim_covers[{plan.n_behaviours}][{plan.n_dofs}] ANIM_ROM = {{{rows}}};",
+        f"ANIM_UNUSED static const uint8_t anim_covers[{plan.n_behaviours}][{plan.n_dofs}] ANIM_ROM = {{{rows}}};",
     ])
 
 
@@ -178,13 +174,13 @@ def _names(prefix: str, names, keep=None) -> list[str]:
     return out
 
 
-def _header(plan: Plan) -> str:
+def _header(plan: Plan, tempo: bool) -> str:
     guard = "ANIM_H"
     L = [
         f"/* animotion plan `{plan.robot}` as C ({GENERATED}) */",
         f"#ifndef {guard}", f"#define {guard}", "", "#include <stdint.h>", "",
         "#ifndef ANIM_TEMPO  /* 1: anim_set_tempo() and tempo matching (costs RAM per action) */",
-        "#define ANIM_TEMPO 1", "#endif", "",
+        f"#define ANIM_TEMPO {int(tempo)}", "#endif", "",
         f"#define ANIM_N_DOFS {plan.n_dofs}",
         f"#define ANIM_N_BEHAVIOURS {plan.n_behaviours}",
         f"#define ANIM_N_INPUTS {len(plan.input_names)}",
@@ -222,6 +218,11 @@ def _prelude(plan: Plan) -> str:
         "#include <math.h>",
         "#include <string.h>",
         '#include "anim.h"',
+        "#ifdef __GNUC__",
+        "#define ANIM_UNUSED __attribute__((unused))  /* parts a plan may not need */",
+        "#else",
+        "#define ANIM_UNUSED",
+        "#endif",
         "#ifndef HUGE_VALF  /* avr-libc has INFINITY, not C99 HUGE_VALF */",
         "#define HUGE_VALF ((float)INFINITY)",
         "#endif",
@@ -258,8 +259,24 @@ def _prelude(plan: Plan) -> str:
     ])
 
 
-def export_c(plan: Plan) -> CLibrary:
-    """The plan as a C library (see the module docstring)."""
+def state_bytes(plan: Plan, *, tempo: bool = True) -> int:
+    """Bytes of RAM the library's state takes on an 8-bit MCU (no padding); c/anim_core.c's `S`."""
+    B, I, K, G, N, A = (plan.n_behaviours, len(plan.input_names), len(plan.noise_names), len(plan.trig_rate),
+                        len(plan.drive_names), plan.n_actions)
+    channel = 5 * 4
+    return 4 + 2 * B * channel + I * channel + K * (8 + 10) + G * (8 + 4 + 4 * 4) + N * 3 * 4 + (A * (8 + channel) if tempo else 0)
+
+
+def stack_bytes(plan: Plan) -> int:
+    """About how much stack one anim_step needs (measured on an ATmega328P: within ~10%)."""
+    depth = 2 if len(plan.trig_rate) else 1  # a trigger's shape runs inside the program that calls it
+    return 8 * (plan.n_behaviours + plan.n_dofs) + 4 * int(plan.prog_nreg.max(initial=1)) * depth + 220
+
+
+def export_c(plan: Plan, *, tempo: bool = True) -> CLibrary:
+    """The plan as a C library (see the module docstring). tempo=False leaves out
+    anim_set_tempo and tempo matching by default (ANIM_TEMPO 0), which saves
+    28 bytes of RAM per action: the pet on an ATmega328P needs it."""
     if plan.n_behaviours == 0 or plan.n_dofs == 0:
         raise ValueError("the plan has no behaviours or no DOFs: nothing to export")
     if max(plan.n_behaviours, plan.n_actions, len(plan.input_names), len(plan.trig_rate), len(plan.noise_names)) > 127:
@@ -283,4 +300,4 @@ def export_c(plan: Plan) -> CLibrary:
         "/* ---- what the compositor reads ---- */\n" + _compositor(plan),
         core,
     ]) + "\n"
-    return CLibrary(_header(plan), source, warnings)
+    return CLibrary(_header(plan, tempo), source, warnings)

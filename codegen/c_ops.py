@@ -43,6 +43,7 @@ C_FORMS: dict[str, str] = {
 }
 
 FLT_MAX = 3.4028234663852886e38
+FLT_TRUE_MIN = 1.401298464324817e-45  # the smallest subnormal
 
 
 def c_float(x: float) -> str:
@@ -52,6 +53,8 @@ def c_float(x: float) -> str:
         return "(0.0f / 0.0f)"
     if abs(x) > FLT_MAX:
         return "HUGE_VALF" if x > 0 else "(-HUGE_VALF)"
+    if abs(x) < FLT_TRUE_MIN / 2:  # underflows to zero (C compilers warn on such a literal)
+        return "-0.0f" if math.copysign(1.0, x) < 0 else "0.0f"
     return f"{x:.9e}f"
 
 

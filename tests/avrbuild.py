@@ -128,7 +128,9 @@ def build_and_run(plan: Plan, directory: Path, mcu: str = "atmega328p", frames: 
     cmd = ["avr-gcc", f"-mmcu={mcu}", f"-DF_CPU={F_CPU}UL", "-std=gnu99", "-Os", "-Wall", "-Wextra", "-Werror",
            "-ffunction-sections", "-fdata-sections", "-Wl,--gc-sections", *(f"-D{d}" for d in defines),
            "-o", str(elf), str(directory / "firmware.c"), str(directory / "anim.c"), "-lm"]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode:
+        raise RuntimeError(f"the generated C does not compile:\n{res.stderr[-4000:]}")
     sizes = subprocess.run(["avr-size", "-A", str(elf)], check=True, capture_output=True, text=True).stdout
     sec = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\w+)\s+(\d+)", sizes, re.M)}
     run = subprocess.run(["simavr", "-m", mcu, "-f", str(F_CPU), str(elf)], capture_output=True, text=True, timeout=300)

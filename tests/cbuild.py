@@ -75,7 +75,9 @@ def build_host(plan: Plan, directory: Path, defines: tuple[str, ...] = ()) -> Pa
     exe = directory / "harness"
     cmd = [compiler(), *CFLAGS, *(f"-D{d}" for d in defines), "-o", str(exe),
            str(directory / "harness.c"), str(directory / "anim.c"), "-lm"]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode:
+        raise RuntimeError(f"the generated C does not compile:\n{res.stderr[-4000:]}")
     return exe
 
 

@@ -11,13 +11,15 @@ from animotion.diagnostics import AnimotionError
 @click.argument("path")
 @click.option("--target", type=click.Choice(["c"]), required=True, help="What to generate: c = a C99 library (anim.h, anim.c).")
 @click.option("-o", "--output", "output", required=True, metavar="DIR", help="Directory to write into (made if missing).")
-def command(path: str, target: str, output: str) -> None:
+@click.option("--tempo/--no-tempo", default=True, show_default=True,
+              help="Include anim_set_tempo() and tempo matching (28 bytes of RAM per action).")
+def command(path: str, target: str, output: str, tempo: bool) -> None:
     """Generate PATH's plan as code for a board that runs without a computer (see docs/export-c.md)."""
-    from animotion.codegen.c_export import export_c  # lazily: `animotion lint` never loads the exporter
+    from animotion.codegen.c_export import export_c, stack_bytes, state_bytes  # lazily: only this command loads it
 
     plan, _sources = load_program(path)
     try:
-        library = export_c(plan)
+        library = export_c(plan, tempo=tempo)
         written = library.write(output)
     except (ValueError, NotImplementedError) as e:
         raise AnimotionError(f"{path}: cannot export: {e}") from None
@@ -27,4 +29,5 @@ def command(path: str, target: str, output: str) -> None:
         raise AnimotionError(f"cannot write into `{output}`: {e.strerror or e}") from None
     for w in library.warnings:
         click.echo(f"animotion: warning: {w}", err=True)
-    click.echo(f"wrote {', '.join(str(p) for p in written)} ({plan.n_dofs} DOFs, {plan.n_behaviours} behaviours)")
+    click.echo(f"wrote {', '.join(str(p) for p in written)}: {plan.n_dofs} DOFs, {plan.n_behaviours} behaviours; "
+               f"{state_bytes(plan, tempo=tempo)} bytes of RAM for the state, about {stack_bytes(plan)} of stack per step")

@@ -37,7 +37,7 @@ static inline float anim_rsin(float x) { return 0.5f + 0.5f * anim_sin1(x); }
 static inline float anim_rcos(float x) { return 0.5f + 0.5f * anim_cos1(x); }
 
 /* natural log of x in (0, 1] (exact binary input): exponent + atanh series */
-static float anim_ln(float x) {
+ANIM_UNUSED static float anim_ln(float x) {
     union { float f; uint32_t u; } v;
     v.f = x;
     int16_t e = (int16_t)((v.u >> 23) & 255u) - 127;
@@ -98,7 +98,7 @@ static float anim_gradient(uint8_t k, int32_t cell) {
     int32_t m = (int32_t)(anim_draw53(S.noise_key[k], (uint32_t)cell & (ANIM_NOISE_PERIOD - 1u)) >> 29); /* top 24 bits */
     return (float)(m - 8388608L) * (1.0f / 8388608.0f);
 }
-static float anim_noise(uint8_t k, float t) {
+ANIM_UNUSED static float anim_noise(uint8_t k, float t) {
     if (!(t > -8388608.0f && t < 8388608.0f)) return (t - t == 0.0f) ? 0.5f : t - t; /* f = 0 there; NaN stays NaN */
     float cell = anim_floor(t), f = t - cell;
     int32_t i = (int32_t)cell;
@@ -139,7 +139,7 @@ static void anim_trig_reset(uint8_t g) {
     tr->nxt = anim_trig_next(g);
 }
 /* u in [0, 1) inside an event, 0 outside */
-static float anim_trig_phase(uint8_t g, float t) {
+ANIM_UNUSED static float anim_trig_phase(uint8_t g, float t) {
     anim_trigger *tr = &S.trig[g];
     if (!(t - t == 0.0f)) return 0.0f;
     if (t < tr->cur) anim_trig_reset(g); /* asked for an earlier time: replay from the start */
@@ -265,7 +265,7 @@ void anim_set_tempo(int a, float x) {
     }
     anim_after();
 }
-static float anim_phase(uint8_t a, float t) {
+ANIM_UNUSED static float anim_phase(uint8_t a, float t) {
     float ph = S.tempo[a] * t;
     ph += S.cycles[a];
     return ph + anim_pos(&S.phase_err[a], t);
@@ -309,10 +309,10 @@ void anim_init(uint32_t seed) {
 /* ---- programs (runtime/programs.py): a register machine over the plan's code ---- */
 static float anim_run(uint16_t p, float t, const float *in);
 #if ANIM_NG
-static float anim_run_shape(uint8_t g, float u, const float *in) { return anim_run(ANIM_W(anim_trig_shape[g]), u, in); }
+ANIM_UNUSED static float anim_run_shape(uint8_t g, float u, const float *in) { return anim_run(ANIM_W(anim_trig_shape[g]), u, in); }
 #endif
 
-static float anim_run(uint16_t p, float t, const float *in) {
+ANIM_UNUSED static float anim_run(uint16_t p, float t, const float *in) {
     float r[ANIM_NREG];
     uint16_t k = ANIM_W(anim_prog_start[p]), end = k + ANIM_W(anim_prog_len[p]);
     (void)t; (void)in;
@@ -334,6 +334,7 @@ static void anim_compose(float t, const float *in, float *out) {
     float act[ANIM_NB], pres[ANIM_NB], num[ANIM_NDOF], den[ANIM_NDOF];
     uint8_t b, d;
     uint16_t j;
+    (void)j; (void)in; (void)act;
     for (b = 0; b < ANIM_NB; b++) {
         act[b] = anim_max(anim_pos(&S.act[b], t), 0.0f);
         pres[b] = anim_unit(anim_pos(&S.presence[b], t));
@@ -348,6 +349,7 @@ static void anim_compose(float t, const float *in, float *out) {
     }
 #endif
     for (d = 0; d < ANIM_NDOF; d++) { num[d] = 0.0f; den[d] = 0.0f; }
+#if ANIM_NW
     uint16_t k = 0; /* into the weight list, which is sorted by action */
     for (uint8_t a = 0; a < ANIM_NA; a++) {
         float wa = 0.0f;
@@ -363,6 +365,7 @@ static void anim_compose(float t, const float *in, float *out) {
             den[d] += wa;
         }
     }
+#endif
     /* the convex sum; coverage eases uncovered DOFs to rest; nothing outside the limits or NaN leaves */
     for (d = 0; d < ANIM_NDOF; d++) {
         float rest = ANIM_F(anim_rest_pose[d]), x = den[d] > 0.0f ? num[d] / den[d] : rest, u = 0.0f;
