@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import re
 import shutil
+import struct
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from animotion.codegen.c_export import export_c
 from animotion.runtime.plan import Plan
@@ -57,17 +60,22 @@ int main(void) {
     uint32_t c0 = cycles();
     anim_init(0);
     init = cycles() - c0;
-    SCRIPT_START
-    for (uint16_t k = 0; k < FRAMES; k++) {
+    @SCRIPT_START@
+    for (uint16_t k = 0; k < @FRAMES@; k++) {
         uint32_t a = cycles();
         anim_step(k / 30.0f, frame);
         uint32_t d = cycles() - a;
         total += d; if (d > worst) worst = d;
-        SCRIPT_STEP
+#ifdef ANIM_PRINT_FRAMES
+        putchar('f');
+        for (uint8_t j = 0; j < ANIM_N_DOFS; j++) { union { float f; uint32_t u; } v = {frame[j]}; printf(" %08lx", (unsigned long)v.u); }
+        putchar('\n');
+#endif
+        @SCRIPT_STEP@
     }
     uint8_t *p = &_end;
     while (*p == PAINT) p++;
-    printf("frames %u mean %lu worst %lu init %lu stack %u x0 %ld\n", (unsigned)FRAMES, total / FRAMES, worst, init,
+    printf("frames %u mean %lu worst %lu init %lu stack %u x0 %ld\n", (unsigned)@FRAMES@, total / @FRAMES@, worst, init,
            (unsigned)((uint8_t *)RAMEND + 1 - p), (long)(frame[0] * 1e6f));
     loop_until_bit_is_set(UCSR0A, TXC0);
     cli(); sleep_enable(); sleep_cpu();
@@ -87,6 +95,7 @@ class AvrResult:
     cycles_worst: int
     cycles_init: int
     frames: int
+    values: np.ndarray | None = None  # [frames, D] what anim_step returned, with print_frames
 
     @property
     def cpu_at_30hz(self) -> float:
@@ -108,8 +117,9 @@ def tools_missing() -> str | None:
     return None
 
 
-def _script(plan: Plan, frames: int) -> tuple[str, str]:
-    """A plausible session: the first behaviours selected, a new one every 2 s, gaze moving."""
+def _script(plan: Plan) -> tuple[str, str]:
+    """A plausible session (the same as `session`): the first behaviour selected, another
+    one every 2 s, gaze moving."""
     start = "anim_select(0);"
     step = [f"if (k % 60 == 30) anim_select(1 + (k / 60) % {max(plan.n_behaviours - 1, 1)});"]
     if "gaze.x" in plan.input_names:
@@ -117,12 +127,25 @@ def _script(plan: Plan, frames: int) -> tuple[str, str]:
     return start, " ".join(step)
 
 
+def session(plan: Plan, frames: int) -> dict[int, list[tuple]]:
+    """The firmware's session as commands for `cbuild.compare` (issued right after frame k)."""
+    cmds: dict[int, list[tuple]] = {-1: [("select", 0, 1.0)]}
+    for k in range(frames):
+        if k % 60 == 30:
+            cmds.setdefault(k, []).append(("select", 1 + (k // 60) % max(plan.n_behaviours - 1, 1), 1.0))
+        if "gaze.x" in plan.input_names and k % 45 == 10:
+            cmds.setdefault(k, []).append(("input", plan.input_names.index("gaze.x"), float(np.float32(k % 90) / np.float32(90))))
+    return cmds
+
+
 def build_and_run(plan: Plan, directory: Path, mcu: str = "atmega328p", frames: int = 300,
-                  defines: tuple[str, ...] = ()) -> AvrResult:
+                  defines: tuple[str, ...] = (), tempo: bool = True, print_frames: bool = False) -> AvrResult:
     directory = Path(directory)
-    export_c(plan).write(directory)
-    start, step = _script(plan, frames)
-    fw = FIRMWARE.replace("SCRIPT_START", start).replace("SCRIPT_STEP", step).replace("FRAMES", str(frames))
+    export_c(plan, tempo=tempo).write(directory)
+    if print_frames:
+        defines = (*defines, "ANIM_PRINT_FRAMES")
+    start, step = _script(plan)
+    fw = FIRMWARE.replace("@SCRIPT_START@", start).replace("@SCRIPT_STEP@", step).replace("@FRAMES@", str(frames))
     (directory / "firmware.c").write_text(fw)
     elf = directory / f"firmware-{mcu}.elf"
     cmd = ["avr-gcc", f"-mmcu={mcu}", f"-DF_CPU={F_CPU}UL", "-std=gnu99", "-Os", "-Wall", "-Wextra", "-Werror",
@@ -138,5 +161,10 @@ def build_and_run(plan: Plan, directory: Path, mcu: str = "atmega328p", frames: 
     m = re.search(r"frames (\d+) mean (\d+) worst (\d+) init (\d+) stack (\d+)", text)
     if m is None:
         raise RuntimeError(f"no result from simavr:\n{text[-2000:]}")
+    values = None
+    if print_frames:
+        # simavr relays each UART line coloured and ending in '.': keep the hex words
+        rows = [m.split() for m in re.findall(r"f((?: [0-9a-f]{8})+)", text)]
+        values = np.array([[struct.unpack("<f", struct.pack("<I", int(h, 16)))[0] for h in row] for row in rows])
     return AvrResult(mcu, sec.get(".text", 0) + sec.get(".data", 0), sec.get(".data", 0) + sec.get(".bss", 0),
-                     int(m.group(5)), RAM[mcu], int(m.group(2)), int(m.group(3)), int(m.group(4)), int(m.group(1)))
+                     int(m.group(5)), RAM[mcu], int(m.group(2)), int(m.group(3)), int(m.group(4)), int(m.group(1)), values)
