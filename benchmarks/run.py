@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["compile.py", "runtime.py", "filterbank.py", "motor.py"]
+ORDER = ["compile.py", "runtime.py", "filterbank.py", "motor.py", "export.py"]
 
 
 def main() -> int:
