@@ -25,7 +25,7 @@ import numpy as np
 from animotion.files import atomic_path
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.ops import OPS
-from animotion.runtime.plan import Plan
+from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.timeline import DEFAULT_TEMPO_WARP
 
 from .c_ops import c_case, c_float
@@ -161,7 +161,7 @@ def _compositor(plan: Plan) -> str:
     ])
 
 
-def _names(prefix: str, names, keep=None) -> list[str]:
+def _names(prefix: str, names, keep=None, notes=None) -> list[str]:
     out, seen = [], set()
     for i, n in enumerate(names):
         if keep is not None and not keep(i):
@@ -170,7 +170,8 @@ def _names(prefix: str, names, keep=None) -> list[str]:
         if ident in seen:
             ident = f"{ident}_{i}"
         seen.add(ident)
-        out.append(f"#define {ident} {i}  /* {n} */")
+        note = f" {notes[i]}" if notes is not None else ""
+        out.append(f"#define {ident} {i}  /* {n}{note} */")
     return out
 
 
@@ -187,7 +188,9 @@ def _header(plan: Plan, tempo: bool) -> str:
         f"#define ANIM_N_ACTIONS {plan.n_actions}",
         f"#define ANIM_N_DRIVES {len(plan.drive_names)}", "",
         "/* DOFs: anim_step() writes out[ANIM_N_DOFS] in this order, normalized, inside each DOF's range */",
-        *[line + f" [{plan.dof_lo[i]:g}, {plan.dof_hi[i]:g}] rest {plan.dof_rest[i]:g}" for i, line in enumerate(_names("DOF", plan.dof_names))],
+        *_names("DOF", plan.dof_names, notes=[
+            f"{KIND_NAMES[plan.dof_kind[i]]} [{plan.dof_lo[i]:g}, {plan.dof_hi[i]:g}] rest {plan.dof_rest[i]:g}"
+            for i in range(plan.n_dofs)]),
         "", "/* behaviours, for anim_select() */", *_names("BEHAVIOUR", plan.behaviour_names),
         "", "/* inputs, for anim_set_input() (lagged copies follow their source by themselves) */",
         *_names("INPUT", plan.input_names, keep=lambda i: plan.input_source[i] < 0),

@@ -37,3 +37,50 @@ def test_the_plan_runs_on_an_atmega328p_in_real_time_with_the_python_numbers(nam
         with capsys.disabled():
             print(f"{name} on atmega328p: worst |AVR - Python| = {err:.2e} of range (frame {k}, {plan.dof_names[d]})")
         assert err <= 1e-4
+
+
+ARDUINO_STUB = """
+#pragma once
+#include <stdint.h>
+#include <stdlib.h>
+#include <avr/pgmspace.h>
+#define HIGH 1
+#define LOW 0
+#define OUTPUT 1
+#define INPUT_PULLUP 2
+enum { A0 = 14, A1, A2, A3, A4, A5, A6, A7 };
+unsigned long millis(void);
+void pinMode(uint8_t, uint8_t);
+void digitalWrite(uint8_t, uint8_t);
+int digitalRead(uint8_t);
+int analogRead(uint8_t);
+void analogWrite(uint8_t, int);
+class __FlashStringHelper;
+#define F(s) (reinterpret_cast<const __FlashStringHelper *>(PSTR(s)))
+struct HardwareSerial { void begin(long); int available(); int read(); void println(const __FlashStringHelper *); };
+extern HardwareSerial Serial;
+"""
+SERVO_STUB = """
+#pragma once
+#include <stdint.h>
+class Servo { public: uint8_t attach(int pin); void writeMicroseconds(int us); };
+"""
+
+
+def test_the_arduino_sketch_compiles_against_the_generated_pet_library(tmp_path):
+    """examples/arduino/animotion_pet against anim.h from `animotion export` (the Arduino
+    core itself is not installed here: its API is declared by a stub, not linked)."""
+    from pathlib import Path
+
+    from animotion.codegen.c_export import export_c
+
+    sketch = Path(__file__).resolve().parent.parent / "examples" / "arduino" / "animotion_pet" / "animotion_pet.ino"
+    export_c(build("pet.act").plan, tempo=False).write(tmp_path)
+    (tmp_path / "Arduino.h").write_text(ARDUINO_STUB)
+    (tmp_path / "Servo.h").write_text(SERVO_STUB)
+    import subprocess
+
+    res = subprocess.run(["avr-g++", "-mmcu=atmega328p", "-std=gnu++11", "-Os", "-Wall", "-Werror", "-x", "c++",
+                          "-include", "Arduino.h", "-I", str(tmp_path), "-c", str(sketch), "-o", str(tmp_path / "sketch.o")],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
