@@ -24,7 +24,6 @@ import numpy as np
 
 from animotion.files import atomic_path
 from animotion.runtime.noise import PERIOD
-from animotion.runtime.ops import OPS
 from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.timeline import DEFAULT_TEMPO_WARP
 
