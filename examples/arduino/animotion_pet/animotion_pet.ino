@@ -59,7 +59,7 @@ void handleLine() {
   if (cmd == 's') {
     long b = strtol(p, &p, 10);
     float level = *p ? (float)strtod(p, &p) : 1.0f;
-    anim_select_level((int)b, level > 0.0f ? level : 1.0f);
+    anim_select_level((int)b, level);  // level 0 lowers it, as a release
   } else if (cmd == 'i') {
     long i = strtol(p, &p, 10);
     anim_set_input((int)i, (float)strtod(p, &p));
@@ -103,7 +103,7 @@ void setup() {
   setWheel(1, 0.0f);
   for (uint8_t i = 0; i < N_BUTTONS; i++) pinMode(BUTTON_PINS[i], INPUT_PULLUP);
   for (uint8_t s = 0; s < N_SERVOS; s++) servos[s].attach(SERVO_PINS[s]);
-  anim_init(analogRead(A6));  // any seed: the same seed gives the same motion as `animotion render --seed`
+  anim_init(0);  // the seed: the same one gives the same motion as `animotion render --seed 0`
   anim_select(ANIM_BEHAVIOUR_ALIVE);
   start = next = millis();
 }
