@@ -72,6 +72,16 @@ def test_the_library_matches_the_python_runtime(libraries, name, seed, record_pr
     assert np.ptp(py, axis=0).max() > 0.3
 
 
+def test_without_tempo_matching_the_phases_are_the_same(tmp_path):
+    """ANIM_TEMPO 0 (what `--no-tempo` makes the default): phase = tempo·t, as long as no tempo changes."""
+    plan = build("pet.act").plan
+    exe = build_host(plan, tmp_path, defines=("ANIM_TEMPO=0",))
+    n = 30 * 30
+    cmds = {k: [c for c in v if c[0] != "tempo"] for k, v in session(plan, n, 3).items()}
+    c, py = compare(plan, exe, cmds, n, seed=3)
+    assert worst(plan, c, py)[0] <= TOLERANCE
+
+
 def test_a_drive_fires_its_urge_in_c_at_the_python_time(tmp_path):
     """The pet's BOREDOM selects INQUISITIVE by itself: the same moment in C."""
     plan = build("pet.act").plan
@@ -285,6 +295,17 @@ def test_the_cli_writes_a_library_that_compiles_and_says_what_it_left_out(tmp_pa
     nm = subprocess.run(["nm", "-u", str(tmp_path / "anim.o")], capture_output=True, text=True, check=True).stdout
     undefined = {line.split()[-1] for line in nm.splitlines() if line.strip()}
     assert undefined <= {"sinf", "cosf", "memcpy", "memset"}, undefined
+
+
+def test_no_tempo_leaves_tempo_matching_out_and_says_what_it_saves(tmp_path):
+    with_tempo = _cli("export", "pet.act", "--target", "c", "-o", str(tmp_path / "a"))
+    without = _cli("export", "pet.act", "--target", "c", "--no-tempo", "-o", str(tmp_path / "b"))
+    assert with_tempo.returncode == without.returncode == 0
+    assert "#define ANIM_TEMPO 0" in (tmp_path / "b" / "anim.h").read_text()
+    assert "#define ANIM_TEMPO 1" in (tmp_path / "a" / "anim.h").read_text()
+    ram = [int(out.stdout.split(" bytes of RAM")[0].split()[-1]) for out in (with_tempo, without)]
+    plan = build("pet.act").plan
+    assert ram[0] - ram[1] == 28 * plan.n_actions
 
 
 def test_the_cli_never_replaces_a_file_it_did_not_write(tmp_path):
