@@ -1,5 +1,5 @@
 """Plan → a C99 library: `anim.h` (the API and the plan's names) and `anim.c`
-(the plan's data and programs as code, then the runtime core).
+(the plan as const data, then the runtime core that plays it).
 
 Everything the plan fixes becomes read-only data in flash (PROGMEM on AVR):
 the programs' instructions and constants (run by a small register machine
