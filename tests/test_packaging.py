@@ -50,3 +50,15 @@ print("ok")
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "ok"
     assert out.read_text().splitlines()[0].startswith("t,EYEBROW,EYELID")
+
+
+def test_installed_exporter_ships_its_c_runtime(installed, tmp_path):
+    r = run_installed(installed, f"""
+from animotion.cli.common import run_guarded
+from animotion.cli import cli
+rc = run_guarded(cli, ["export", "lamp.act", "--target", "c", "-o", {str(tmp_path)!r}])
+print("rc", rc)
+""")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[-1] == "0", r.stdout + r.stderr
+    assert "anim_step" in (tmp_path / "anim.c").read_text()
