@@ -22,6 +22,7 @@ COMMANDS = {
     "puppet": "puppet",
     "preview": "preview",
     "demo": "demo",
+    "export": "export",
 }
 
 
