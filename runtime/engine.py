@@ -30,6 +30,20 @@ def frame_count(duration: float, rate: float) -> int:
     return max(0, int(np.floor(duration * rate + 1e-9)))
 
 
+def entry_frame(t: float, rate: float) -> int:
+    """The frame at which an event at time t enters the filter's look-ahead: the first
+    frame after t (a live command at the time of frame i acts from frame i + 1); events
+    at or before 0 are the initial state, frame 0."""
+    if t <= 0.0:
+        return 0
+    f = int(np.floor(t * rate)) + 1
+    while f > 1 and (f - 1) / rate > t:
+        f -= 1
+    while f / rate <= t:
+        f += 1
+    return f
+
+
 def scene_events(plan: Plan, scene: str | None, behaviour: str | None) -> list[Event]:
     if scene is not None and behaviour is not None:
         raise CommandError("choose a scene or a behaviour, not both")
@@ -102,6 +116,11 @@ class Runtime:
         self._block_start, self._block_x = 0, None  # frames computed ahead (unfiltered plans)
         self._stream = None
         self._bank = None
+        # The filter's look-ahead is causal: it extrapolates the state as it is at frame
+        # `_present` (events before that frame's time) and never reads a later event;
+        # `_pending` is the time of the first event it has not seen yet (None: not known).
+        self._present = 0
+        self._pending: float | None = None
         if self.filtering:
             from .filterbank import FilterBank, FilterStream
 
@@ -111,14 +130,16 @@ class Runtime:
             )
 
     # ------------------------------------------------------------ computing frames
-    def compute(self, start: int, stop: int, out: np.ndarray | None = None) -> Frames:
-        """Unfiltered frames start..stop-1 (DOF targets written into `out` if given)."""
+    def compute(self, start: int, stop: int, out: np.ndarray | None = None, before: float | None = None) -> Frames:
+        """Unfiltered frames start..stop-1 (DOF targets written into `out` if given).
+
+        `before`: the present state extrapolated — only events earlier than that time count."""
         t = np.arange(start, stop, dtype=np.float64) / self.rate
         D, B = self.plan.n_dofs, self.plan.n_behaviours
         x = np.empty((len(t), D)) if out is None else out
         act = np.empty((len(t), B))
         gains = np.empty((len(t), 8)) if self.filtering else None
-        for sl, dyn in self.timeline.segments(t):
+        for sl, dyn in self.timeline.segments(t, before):
             fr = self.compositor.frames(dyn, t[sl], self.filtering)
             x[sl], act[sl] = fr.x, fr.activations
             if gains is not None:
@@ -131,10 +152,14 @@ class Runtime:
         c = self._cache
         if c is None or not (c[0] <= start and stop <= c[1]):
             span = max(stop - start, self.block)
-            c = self._cache = (start, start + span, self.compute(start, start + span))
+            c = self._cache = (start, start + span, self.compute(start, start + span, before=self._cutoff(self._present)))
         i, j = start - c[0], stop - c[0]
         fr = c[2]
         return Frames(fr.x[i:j], fr.activations[i:j], None if fr.gains is None else fr.gains[i:j])
+
+    def _cutoff(self, frame: int) -> float:
+        """The look-ahead at `frame` sees the events before the frame's time (at frame 0: those at 0)."""
+        return frame / self.rate if frame > 0 else float(np.nextafter(0.0, 1.0))
 
     def _source_x(self, start: int, stop: int) -> np.ndarray:
         return self._cached(start, stop).x
@@ -149,6 +174,11 @@ class Runtime:
             raise ValueError(f"this runtime steps at {self.rate:g} Hz (dt = {self.period:g} s); make one with rate = 1 / dt")
         n = self.frame
         if self._stream is not None:
+            if self._pending is None:
+                self._pending = self.timeline.first_event_from(self._cutoff(self._present))
+            if self._pending < n / self.rate:  # a scheduled (or drive's) event has happened: it enters now
+                self._stream.invalidate(n)
+                self._present, self._pending, self._cache = n, None, None
             y = self._stream.next()
         else:
             if self._block_x is None or not (self._block_start <= n < self._block_start + len(self._block_x)):
@@ -170,6 +200,18 @@ class Runtime:
             self.timeline.insert(ev)
         self._cache = None
         self._block_x = None
+        self._present, self._pending = self.frame, None
+
+    def prime(self) -> None:
+        """Do now the work the next `step()` would do first: fill the filter's look-ahead
+        (or the first block), or rebuild it after a command.  Call it before a motor
+        process starts watching the frame timing; it changes no output."""
+        if self._stream is not None:
+            if self._pending is None:
+                self._pending = self.timeline.first_event_from(self._cutoff(self._present))
+            self._stream.prime()
+        elif self._block_x is None:
+            self._block_start, self._block_x = self.frame, self.compute(self.frame, self.frame + self.block).x
 
     def _resolve(self, cmd: C.Command, t: float) -> list[Event]:
         plan = self.plan
@@ -223,34 +265,74 @@ class Runtime:
     def render_frames(self, n: int, *, with_activations: bool = True, progress: Callable[[int, int], None] | None = None) -> Render:
         """Frames 0..n-1 in one go (equal to n calls of step(), within 1e-9)."""
         plan = self.plan
-        ahead = self._bank.lookahead if self._bank is not None else 0
-        total = n + ahead
-        x = np.empty((total, plan.n_dofs))
+        x = np.empty((n, plan.n_dofs))
         act = np.empty((n, plan.n_behaviours)) if with_activations else None
         gains = np.empty((n, 8)) if self.filtering else None
-        for start in range(0, total, CHUNK):
-            stop = min(total, start + CHUNK)
+        for start in range(0, n, CHUNK):
+            stop = min(n, start + CHUNK)
             fr = self.compute(start, stop, out=x[start:stop])
-            keep = max(0, min(stop, n) - start)
-            if keep:
-                if act is not None:
-                    act[start : start + keep] = fr.activations[:keep]
-                if gains is not None:
-                    gains[start : start + keep] = fr.gains[:keep]
+            if act is not None:
+                act[start:stop] = fr.activations
+            if gains is not None:
+                gains[start:stop] = fr.gains
             if progress is not None:
-                progress(min(stop, n), n)
+                progress(stop, n)
         self._cache = None
-        if self._bank is not None:
-            mask = plan.dof_filtered.astype(bool)
-            values = x[:n].copy()
-            if mask.any():
-                values[:, mask] = self._bank.apply_future(x[:, mask], gains)
-        else:
-            values = x[:n]
+        if self._bank is not None and n:
+            self._filter_causal(x, gains)
         times = np.arange(n, dtype=np.float64) / self.rate
         events = [(e.time, _describe(plan, e)) for e in self.timeline.events if e.time < n / self.rate]
-        return Render(times, values, act, list(plan.dof_names), list(plan.behaviour_names), events)
+        return Render(times, x, act, list(plan.dof_names), list(plan.behaviour_names), events)
 
+    def _filter_causal(self, x: np.ndarray, gains: np.ndarray) -> None:
+        """Filter the filtered DOFs of x [n, D] (all events applied) in place, as step() would.
+
+        Between two frames at which events enter, the look-ahead sees the actual motion up
+        to the next entry and, past it, the state extrapolated from the segment's start;
+        at each entry the output is carried from the old prediction to the new one by the
+        stream's own inertialization (`switch_blends`)."""
+        from .filterbank import gains_to_coeffs, switch_blends
+
+        bank, n = self._bank, len(x)
+        cols = np.flatnonzero(self.plan.dof_filtered.astype(bool))
+        if not len(cols):
+            return
+        h = bank.lookahead
+        entries = sorted({entry_frame(e.time, self.rate) for e in self.timeline.events} - {0})
+        bounds = [0] + [f for f in entries if f < n] + [n]
+        ext = np.empty((h + n + h + 1, len(cols)))  # frame r at row h + r; frames < 0 held at frame 0
+        ext[:h] = x[0, cols]
+        ext[h : h + n] = x[:, cols]
+        length = self._stream.blend_time * self.rate
+        none = np.zeros(0, dtype=np.intp)
+        blends: tuple = (None, None)  # (level offset, output offset) of the last entry
+        old = None  # the old prediction at the next entry: (emitted e-1, predicted e, levels at e-1, e)
+        for i, (s, e) in enumerate(zip(bounds[:-1], bounds[1:])):
+            lo = s - 1 if i else 0  # frame s - 1 gives the new prediction's step into s
+            hi = e + 1 if e < n else e  # and frame e the old prediction at the next entry
+            tail = self.compute(e, hi + h, before=self._cutoff(s))
+            saved = ext[h + e : h + hi + h].copy()
+            ext[h + e : h + hi + h] = tail.x[:, cols]  # the extrapolated future past the segment
+            g = gains[lo:hi] if hi == e else np.concatenate([gains[lo:e], tail.gains[:1]])  # old gains at e
+            keep = tuple(r - lo for r in (s - 1, s, e - 1, e) if lo <= r < hi)
+            base, lv = bank.combine_keeping(ext[lo : hi + 2 * h], g, hi - lo, keep)
+            ext[h + e : h + hi + h] = saved
+            c = gains_to_coeffs(g)
+            if i:
+                new = (base[0], base[1], lv[0], lv[1])
+                blends = switch_blends(s, old, new, (c[0], c[1]), length, none)
+            out = base[s - lo : hi - lo]  # frames s .. hi - 1
+            lb, ob = blends
+            if lb is not None:
+                out = out + np.einsum("nk,nkd->nd", c[s - lo :], lb.offsets(s, hi))
+            if ob is not None:
+                out = out + ob.offsets(s, hi)
+            x[s:e, cols] = out[: e - s]
+            if e < n:
+                def blended(r: int) -> np.ndarray:
+                    return lv[r - lo] + (lb.offsets(r, r + 1)[0] if lb is not None else 0.0)
+
+                old = (out[e - 1 - s], out[e - s], blended(e - 1), blended(e))
 
 def _describe(plan: Plan, e: Event) -> str:
     """A scene event as a plot label: `HAPPY`, `SLEEPY 0.5`, `gaze.x = 0.2`."""

@@ -25,13 +25,14 @@ import math
 
 import numpy as np
 
-from .filterstream import FilterStream, Inertialization  # re-exported: the runtime imports both from here
+from .filterstream import FilterStream, Inertialization, switch_blends  # re-exported: the runtime imports both from here
 from .plan import N_BANDS
 
-__all__ = ["FilterBank", "FilterStream", "Inertialization", "KERNEL", "N_GAINS", "gains_to_coeffs"]
+__all__ = ["FilterBank", "FilterStream", "Inertialization", "switch_blends", "KERNEL", "N_GAINS", "gains_to_coeffs"]
 
 KERNEL = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) / 16.0
 N_GAINS = N_BANDS + 1  # bands 0 (highest) .. 6, then the residual / DC gain
+WINDOW = 16384  # output frames per batch window (each read with a halo of `lookahead` either side)
 
 
 def gains_to_coeffs(gains: np.ndarray) -> np.ndarray:
@@ -110,36 +111,70 @@ class FilterBank:
         self.history: int = self.reach[0]
 
     # ------------------------------------------------------------ core
-    def levels(self, p: np.ndarray) -> list[np.ndarray]:
+    def levels(self, p: np.ndarray, scratch: list[np.ndarray] | None = None) -> list[np.ndarray]:
         """The cascade G_0 .. G_7 of a contiguous window p [n + 2*lookahead, D].
 
         G_k comes back trimmed to [n + 2*reach[k], D]: row reach[k] of G_k is the
-        frame at row lookahead of p.
+        frame at row lookahead of p.  `scratch` (from `_scratch`) holds the levels and
+        one product buffer, so a batch reuses them from window to window instead of
+        allocating a full-size temporary per tap.
         """
         out = [p]
         cur = p
-        for (offs, w), width in zip(self.taps, self.widths):
+        for k, ((offs, w), width) in enumerate(zip(self.taps, self.widths)):
             n = len(cur) - 2 * width
-            nxt = np.zeros((n,) + cur.shape[1:])
-            for o, wt in zip(offs, w):
-                nxt += wt * cur[width + o : width + o + n]
+            if scratch is None:
+                nxt, tmp = np.empty((n,) + cur.shape[1:]), np.empty((n,) + cur.shape[1:])
+            else:
+                nxt, tmp = scratch[k][:n], scratch[-1][:n]
+            np.multiply(cur[width + offs[0] : width + offs[0] + n], w[0], out=nxt)
+            for o, wt in zip(offs[1:], w[1:]):
+                np.multiply(cur[width + o : width + o + n], wt, out=tmp)
+                nxt += tmp
             out.append(nxt)
             cur = nxt
         return out
 
-    def _combine(self, p: np.ndarray, gains: np.ndarray, n: int) -> np.ndarray:
+    def _scratch(self, rows: int, shape: tuple[int, ...]) -> list[np.ndarray]:
+        """Buffers for `levels` of windows up to `rows` rows: one per level and one product."""
+        return [np.empty((rows,) + shape) for _ in range(self.n_levels + 1)]
+
+    def _combine(self, p: np.ndarray, gains: np.ndarray, n: int, window: int = WINDOW) -> np.ndarray:
+        """Output frames of p [n + 2*lookahead, D] in windows of `window` frames, each with a
+        halo of `lookahead` either side: memory is O(window), not O(n), per level."""
+        return self.combine_keeping(p, gains, n, (), window)[0]
+
+    def combine_keeping(
+        self, p: np.ndarray, gains: np.ndarray, n: int, keep: tuple[int, ...] = (), window: int = WINDOW
+    ) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+        """`_combine`, and the levels G_0 .. G_7 [8, D] at the output rows in `keep`."""
         c = gains_to_coeffs(gains)
         if c.ndim == 1:
             c = np.broadcast_to(c, (n, N_GAINS))
         elif c.shape[0] != n:
             raise ValueError(f"per-frame gains have {c.shape[0]} rows for {n} frames")
-        if np.all(c[:, 1:] == 0.0):  # unit (or uniform) gains: no need to run the cascade
-            return c[:, :1] * p[self.lookahead : self.lookahead + n]
-        y = np.zeros((n,) + p.shape[1:])
-        for k, g in enumerate(self.levels(p)):
-            r = self.reach[k]
-            y += c[:, k, None] * g[r : r + n]
-        return y
+        h = self.lookahead
+        y = np.empty((n,) + p.shape[1:])
+        kept: dict[int, np.ndarray] = {}
+        scratch = None
+        for a in range(0, n, window):
+            b = min(n, a + window)
+            ca = c[a:b]
+            here = [r for r in keep if a <= r < b]
+            if not here and np.all(ca[:, 1:] == 0.0):  # unit (or uniform) gains: no need to run the cascade
+                np.multiply(ca[:, :1], p[h + a : h + b], out=y[a:b])
+                continue
+            if scratch is None:
+                scratch = self._scratch(min(n, window) + 2 * h, p.shape[1:])
+            ya = y[a:b]
+            ya[:] = 0.0
+            lv = self.levels(p[a : b + 2 * h], scratch)
+            for k, g in enumerate(lv):
+                r = self.reach[k]
+                ya += ca[:, k, None] * g[r : r + b - a]
+            for row in here:
+                kept[row] = np.stack([g[r + row - a] for g, r in zip(lv, self.reach)])
+        return y, kept
 
     # ------------------------------------------------------------ offline
     def apply(self, x: np.ndarray, gains: np.ndarray) -> np.ndarray:

@@ -53,6 +53,65 @@ class Inertialization:
         h10 = ((s - 2.0) * s + 1.0) * s
         return h00 * self.dp + (h10 * self.length) * self.dv
 
+    def offsets(self, start: int, stop: int) -> np.ndarray:
+        """offset(n) for frames start..stop-1 at once → [stop - start, D] (the batch render's)."""
+        s = np.minimum((np.arange(start, stop) - self.start) / self.length, 1.0).reshape((-1,) + (1,) * self.dp.ndim)
+        h00 = (2.0 * s - 3.0) * s * s + 1.0
+        h10 = ((s - 2.0) * s + 1.0) * s
+        return h00 * self.dp + (h10 * self.length) * self.dv
+
+
+def switch_blend(
+    start: int, old_prev: np.ndarray, old_f: np.ndarray, new_prev: np.ndarray, new_f: np.ndarray, length: float
+) -> Inertialization | None:
+    """The offset that carries a signal from its old prediction onto the new one at frame `start`.
+
+    old_prev: what it was at start - 1; old_f: what it was going to be at start;
+    new_prev / new_f: the new values at start - 1 / start.  Velocity is the step from
+    start - 1 to start, so a signal unchanged before `start` and continuous at it gets
+    dp = dv = 0 exactly.
+    """
+    dp = old_f - new_f
+    dv = (old_f - old_prev) - (new_f - new_prev)
+    return Inertialization(start, dp, dv, length) if length > 0 else None
+
+
+def switch_blends(
+    start: int,
+    old: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    new: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    coeffs: tuple[np.ndarray, np.ndarray],
+    length: float,
+    passthrough: np.ndarray,
+) -> tuple[Inertialization | None, Inertialization | None]:
+    """The two offsets of a change at frame `start` (shared by the stream and the batch render).
+
+    old = (output emitted at start - 1, output predicted at start, levels [8, D] at start - 1
+    and at start, each with its offsets); new = (unblended output at start - 1 and start,
+    levels at start - 1 and start); coeffs = (c at start - 1, c at start).
+
+    The *level* offset carries each band level G_1 .. G_7 from its old course onto its new
+    one; it is weighted by the gains like the level itself, so where the gains are 1 (no
+    filter) the output is the source exactly, blend or not.  G_0 is the source: its change
+    is the new motion itself and is never blended.  The *output* offset takes up what is
+    left: nothing when the gains are continuous, the step when they jump (a gain step
+    announced with invalidate()).  DOFs in `passthrough` are the source and get neither.
+    """
+    old_prev, old_f, lo_p, lo_f = old
+    new_prev, new_f, ln_p, ln_f = new
+    c_prev, c_f = coeffs
+    levels = switch_blend(start, lo_p, lo_f, ln_p, ln_f, length)
+    if levels is None:
+        return None, None
+    levels.dp[0] = levels.dv[0] = 0.0
+    levels.dp[:, passthrough] = levels.dv[:, passthrough] = 0.0
+    # the level offset's share of the output at start - 1 and start, and the source's own change
+    lift_p, lift_f = c_prev[1:] @ (lo_p - ln_p)[1:], c_f[1:] @ levels.dp[1:]
+    moved_p, moved_f = c_prev[0] * (ln_p[0] - lo_p[0]), c_f[0] * (ln_f[0] - lo_f[0])
+    out = switch_blend(start, old_prev + moved_p, old_f + moved_f, new_prev + lift_p, new_f + lift_f, length)
+    out.dp[passthrough] = out.dv[passthrough] = 0.0
+    return levels, out
+
 
 class FilterStream:
     """Zero-delay streaming filter over a deterministic source.
@@ -87,8 +146,10 @@ class FilterStream:
         self._mask_arg = None if mask is None else np.asarray(mask, dtype=bool)
         self._frame = 0
         self._last: np.ndarray | None = None  # the last emitted frame
-        self._blend: Inertialization | None = None
-        self._old: tuple[np.ndarray, np.ndarray] | None = None  # emitted f - 1 and predicted f
+        self._blend: Inertialization | None = None  # offset of the output [D]
+        self._lblend: Inertialization | None = None  # offset of the levels [8, D], weighted by the gains
+        # at a pending change: emitted f - 1, predicted f, and the levels (with offsets) at f - 1 and f
+        self._old: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._built = False
         m, n = self.block, bank.n_levels
         # While the current block starts at frame a, G_k is known for frames < a + lead[k]:
@@ -125,10 +186,7 @@ class FilterStream:
     # ------------------------------------------------------------ public
     def next(self) -> np.ndarray:
         """The filtered frame `frame` (all D DOFs), then advance."""
-        if not self._built:
-            self._rebuild(self._frame)
-        elif self._old is not None:
-            self._switch()
+        self.prime()
         row = self._take(self._frame)
         self._last = row
         self._frame += 1
@@ -145,11 +203,19 @@ class FilterStream:
         if f != self._frame:
             raise ValueError(f"invalidate({f}): the next frame to output is {self._frame}")
         if not self._built or self._last is None:  # nothing emitted yet: nothing to keep continuous
-            self._built, self._old, self._blend = False, None, None
+            self._built, self._old, self._blend, self._lblend = False, None, None, None
             return
         if self._old is not None:  # a second change before next(): make the first one now
             self._switch()
-        self._old = (self._last, self._take(f))
+        predicted = self._take(f)
+        self._old = (self._last, predicted, self._levels_at(f - 1, True), self._levels_at(f, True))
+
+    def prime(self) -> None:
+        """Do the work the next next() would do first (fill or rebuild the look-ahead) now."""
+        if not self._built:
+            self._rebuild(self._frame)
+        elif self._old is not None:
+            self._switch()
 
     # ------------------------------------------------------------ inputs
     def _gains(self, start: int, stop: int) -> np.ndarray:
@@ -214,12 +280,29 @@ class FilterStream:
         while n >= self._a + self.block:
             self._advance()
         row = self._y[n - self._a].copy()
+        if self._lblend is not None:
+            if self._lblend.done(n):
+                self._lblend = None
+            else:
+                row += self._coeff_at(n) @ self._lblend.offset(n)
         if self._blend is not None:
             if self._blend.done(n):
                 self._blend = None
             else:
                 row += self._blend.offset(n)
         return row
+
+    def _levels_at(self, n: int, blended: bool = False) -> np.ndarray:
+        """G_0 .. G_7 at frame n [8, D], read from the ring (with the level offset if `blended`)."""
+        slots = (n - np.asarray(self._lead)) % self._cap
+        g = self._ring[slots, np.arange(N_COEFFS)]
+        if blended and self._lblend is not None and not self._lblend.done(n):
+            g = g + self._lblend.offset(n)
+        return g
+
+    def _coeff_at(self, n: int) -> np.ndarray:
+        """The coefficients c [8] of output frame n (fetched with the source)."""
+        return self._const[0] if self._const is not None else self._cring[(n - self._lead[0]) % self._cap]
 
     def _output(self, g: np.ndarray, c: np.ndarray) -> np.ndarray:
         """Combine levels g [8, n, D] with coefficients c [n, 8] or [1, 8]; unfiltered DOFs pass."""
@@ -299,18 +382,12 @@ class FilterStream:
 
     def _switch(self) -> None:
         """Rebuild from the changed source and blend from the old prediction to the new."""
-        old_prev, old_f = self._old
+        old = self._old
         self._old = None
-        self._blend = None  # an older offset is part of the old prediction, hence of dp and dv
+        # older offsets are part of the old prediction, hence of the new ones
+        self._blend = self._lblend = None
         f = self._frame
         new_prev = self._rebuild(f)
-        new_f = self._y[0]
-        # Velocity as the step from f - 1 to f: if the source is unchanged before f (as
-        # promised) and continuous at f, unit gains give dp = dv = 0 exactly.
-        dp = old_f - new_f
-        dv = (old_f - old_prev) - (new_f - new_prev)
-        if len(self._pass):  # unfiltered DOFs are the source itself: leave them alone
-            dp[self._pass] = 0.0
-            dv[self._pass] = 0.0
-        length = self.blend_time * self.bank.rate
-        self._blend = Inertialization(f, dp, dv, length) if length > 0 else None
+        new = (new_prev, self._y[0], self._levels_at(f - 1), self._levels_at(f))
+        coeffs = (self._coeff_at(f - 1), self._coeff_at(f))
+        self._lblend, self._blend = switch_blends(f, old, new, coeffs, self.blend_time * self.bank.rate, self._pass)

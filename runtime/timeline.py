@@ -236,17 +236,29 @@ class Timeline:
         self._times = [e.time for e in self._events]
         del self._states[k + 1 :]
 
-    def segments(self, t: np.ndarray):
+    def segments(self, t: np.ndarray, before: float | None = None):
         """Yield (slice, Dynamics) covering the sorted times t: each frame sees every
-        event at or before its own time."""
+        event at or before its own time.
+
+        With `before`, the *present state extrapolated*: only events earlier than
+        `before` count, so frames from then on follow the state as it is at `before`
+        (the filter's causal look-ahead never sees a scheduled or derived future event)."""
         if len(t) == 0:
             return
-        self._materialize(float(t[-1]))
+        self._materialize(float(t[-1]) if before is None else min(float(t[-1]), before))
         k = np.searchsorted(np.asarray(self._times), t, side="right") if self._times else np.zeros(len(t), dtype=np.intp)
+        if before is not None:
+            k = np.minimum(k, bisect.bisect_left(self._times, before))
         cuts = np.flatnonzero(np.diff(k)) + 1
         bounds = np.concatenate([[0], cuts, [len(t)]])
         for lo, hi in zip(bounds[:-1], bounds[1:]):
             yield slice(int(lo), int(hi)), self.state_after(int(k[lo]))
+
+    def first_event_from(self, t: float) -> float:
+        """The time of the first event (scheduled, live or derived) at or after t; inf if none."""
+        self._materialize(t)  # also makes the next derived event, if it comes first
+        k = bisect.bisect_left(self._times, t)
+        return self._times[k] if k < len(self._times) else np.inf
 
     def forget_before(self, t: float) -> None:
         """Drop what no frame at or after t can need (a puppet sends a command every

@@ -1,0 +1,140 @@
+"""The filter's look-ahead is causal: it extrapolates the present state and never reads a
+scheduled (or a drive's) future event. So a scene equals the same commands given live,
+nothing moves before its event, and stepwise still equals batch."""
+import numpy as np
+import pytest
+
+from animotion.compiler import build, compile_source
+from animotion.runtime import commands as C
+from animotion.runtime.engine import Runtime, entry_frame, render
+
+SOURCE = """
+robot r {
+    dof NECK    absolute rest 0.6
+    dof EYELID  absolute rest 1.0
+    dof HEADYAW absolute rest 0.5
+    dof WHEEL   relative
+}
+noise NOISE1 seed 1
+noise NOISE2 seed 2
+function BLINK = trigger(rcos, rate 0.5 /s, gap 1 s, length 0.25 s)
+action NEUTRAL { (NECK, 0.55, 0.75, NOISE1) }
+action BLINKING { (EYELID, 0.0, 1.0, BLINK) }
+action BOB tempo 2 { (NECK, 0.4, 0.8, rsin), (WHEEL, -0.2, 0.2, rsin) }
+action GAZE { (HEADYAW, gaze.x - 0.05, gaze.x + 0.05, NOISE2) }
+action DIP { (NECK, 0.1, 0.15, NOISE1) }
+filter NERVOUS gains 2.0 2.0 1.6 1.3 1.0 1.0 1.0
+filter LUGUBRIOUS gains 0.4 0.5 0.7 1.0 1.3 1.4 1.4
+behaviour CALM group mood { [NEUTRAL, 1.0], [BLINKING, 1.0], [GAZE, 1.0] }
+behaviour JITTERY group mood rise 0.4 s filter NERVOUS { [NEUTRAL, 1.0], [BOB, 0.5], [BLINKING, 1.0], [GAZE, 1.0] }
+behaviour LOW group mood rise 0.3 s { [DIP, 1.0], [BLINKING, 1.0], [GAZE, 1.0] }
+scene switch {
+    at 0 s CALM
+    at 3 s JITTERY
+    at 5 s look 0.2 0.5
+    at 7 s LOW
+}
+scene switch_without_low {
+    at 0 s CALM
+    at 3 s JITTERY
+    at 5 s look 0.2 0.5
+}
+"""
+LIVE = {3.0: [C.Select("JITTERY")], 5.0: [C.Look(0.2, 0.5)], 7.0: [C.Select("LOW")]}
+
+
+@pytest.fixture(scope="module")
+def plan():
+    result = compile_source(SOURCE, "<causal>")
+    assert result.plan is not None, [d.message for d in result.diagnostics]
+    return result.plan
+
+
+def _live(plan, rate, seconds, filt=None):
+    """The scene's commands given live, each right after the frame at its time."""
+    rt = Runtime(plan, rate=rate, behaviour="CALM", filter=filt)
+    out = []
+    for i in range(int(round(seconds * rate))):
+        out.append(rt.step())
+        for cmd in LIVE.get(round(i / rate, 9), []):
+            rt.command(cmd)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("rate, seconds, filt", [(30.0, 12.0, None), (30.0, 12.0, "LUGUBRIOUS"), (1000.0, 8.0, None)])
+def test_a_scene_equals_the_same_commands_given_live(plan, rate, seconds, filt):
+    live = _live(plan, rate, seconds, filt)
+    rt = Runtime(plan, rate=rate, scene="switch", filter=filt)
+    scene = np.array([rt.step() for _ in range(len(live))])
+    batch = render(plan, scene="switch", duration=seconds, rate=rate, filter=filt).values
+    np.testing.assert_allclose(scene, live, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(batch, live, atol=1e-9, rtol=0)
+    # the filter did act: JITTERY's NERVOUS filter changes the neck against the raw motion
+    raw = Runtime(plan, rate=rate, scene="switch", filter=filt).compute(0, len(live)).x
+    assert np.max(np.abs(scene[:, 0] - raw[:, 0])) > 1e-3
+
+
+@pytest.mark.parametrize("rate", [30.0, 100.0])
+def test_nothing_moves_before_its_event(plan, rate):
+    """The same filtered run with and without the 7 s event: identical up to and including
+    the frame at 7 s (the old look-ahead dipped the neck seconds before)."""
+    with_low = render(plan, scene="switch", duration=10.0, rate=rate, filter="NERVOUS").values
+    without = render(plan, scene="switch_without_low", duration=10.0, rate=rate, filter="NERVOUS").values
+    t = np.arange(len(with_low)) / rate
+    before = t <= 7.0
+    np.testing.assert_array_equal(with_low[before], without[before])
+    assert np.max(np.abs(with_low[~before, 0] - without[~before, 0])) > 0.1  # and then it dips
+    # stepwise too, frame for frame
+    rt = Runtime(plan, rate=rate, scene="switch", filter="NERVOUS")
+    np.testing.assert_allclose([rt.step() for _ in range(len(t))], with_low, atol=1e-9, rtol=0)
+
+
+def test_the_change_enters_continuously(plan):
+    """At 1 kHz the neck's position and velocity stay continuous across each event."""
+    x = render(plan, scene="switch", duration=8.0, rate=1000.0).values[:, 0]
+    v = np.diff(x) * 1000.0
+    a = np.abs(np.diff(v))
+    for t in (3.0, 5.0, 7.0):
+        f = entry_frame(t, 1000.0)
+        assert np.abs(x[f] - x[f - 1]) < 2e-3
+        assert a[f - 5 : f + 5].max() < 1.0
+
+
+def test_30hz_and_1khz_agree_on_a_filtered_scene(plan):
+    lo = render(plan, scene="switch", duration=10.0, rate=30.0, filter="LUGUBRIOUS").values
+    hi = render(plan, scene="switch", duration=10.0, rate=1000.0, filter="LUGUBRIOUS").values
+    # common instants every 0.1 s. Until the first event after the start the bank alone
+    # differs (docs/filterbank.md); after one, each rate takes it in at its next frame,
+    # 33 ms after the event at 30 Hz and 1 ms at 1 kHz, which a fast move (LOW rises in
+    # 0.3 s) shows for a few tenths of a second
+    t = np.arange(len(lo[::3])) * 0.1
+    first = t <= 3.0
+    np.testing.assert_allclose(lo[::3][first], hi[::100][first], atol=2e-5)
+    np.testing.assert_allclose(lo[::3], hi[::100], atol=1.5e-2)
+    later = np.abs(lo[::3] - hi[::100]).max(axis=1)
+    assert np.mean(later[~first] < 5e-3) > 0.9  # most of the time much closer
+
+
+def test_a_drive_fires_without_being_anticipated():
+    """pet.act's boredom drive selects CURIOUS by itself: a derived event, entered like any other."""
+    pet = build("pet.act").plan
+    r = render(pet, behaviour="CALM", duration=40.0, rate=30.0, filter="NERVOUS")
+    fired = [t for t, label in r.events if "drive" in label]
+    assert fired, r.events
+    rt = Runtime(pet, rate=30.0, behaviour="CALM", filter="NERVOUS")
+    np.testing.assert_allclose([rt.step() for _ in range(len(r.times))], r.values, atol=1e-9, rtol=0)
+    # up to the firing, the same as a run that never gets bored
+    quiet = Runtime(pet, rate=30.0, behaviour="CALM", filter="NERVOUS")
+    quiet.timeline._drives = False  # noqa: SLF001 - a run without the drive's events, to compare against
+    ref = quiet.render_frames(len(r.times)).values
+    before = r.times <= fired[0]
+    np.testing.assert_array_equal(r.values[before], ref[before])
+    assert np.max(np.abs(r.values[~before] - ref[~before])) > 1e-2
+
+
+def test_entry_frame_is_the_first_frame_after_the_event():
+    assert entry_frame(0.0, 30.0) == 0
+    assert entry_frame(3.0, 30.0) == 91  # frame 90 is at 3.0 s: it comes first, unchanged
+    assert entry_frame(0.1, 30.0) == 4
+    assert entry_frame(0.101, 30.0) == 4
+    assert entry_frame(7.0, 1000.0) == 7001
