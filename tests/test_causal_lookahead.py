@@ -138,3 +138,36 @@ def test_entry_frame_is_the_first_frame_after_the_event():
     assert entry_frame(0.1, 30.0) == 4
     assert entry_frame(0.101, 30.0) == 4
     assert entry_frame(7.0, 1000.0) == 7001
+
+
+class _Counting(Runtime):
+    """A real runtime that counts the frames it synthesizes."""
+
+    computed = 0
+
+    def compute(self, start, stop, out=None, before=None):
+        self.computed += stop - start
+        return super().compute(start, stop, out, before)
+
+
+@pytest.mark.parametrize("rate", [30.0, 1000.0])
+def test_prime_does_the_first_steps_work_ahead_and_changes_nothing(plan, rate):
+    plain = Runtime(plan, rate=rate, scene="switch", filter="LUGUBRIOUS")
+    primed = _Counting(plan, rate=rate, scene="switch", filter="LUGUBRIOUS")
+    primed.prime()
+    ahead = primed.computed
+    assert ahead >= primed._stream.horizon  # noqa: SLF001 - the whole look-ahead is there
+    primed.computed = 0
+    a, b = [primed.step()], [plain.step()]
+    assert primed.computed <= 2 * primed.block  # the first step only tops up
+    for i in range(1, int(4.0 * rate)):
+        if i == int(2.0 * rate):  # and after a live command, prime() does the rebuild
+            for rt in (primed, plain):
+                rt.command(C.Select("JITTERY"))
+            primed.prime()
+            primed.computed = 0
+        a.append(primed.step())
+        b.append(plain.step())
+        if i == int(2.0 * rate):
+            assert primed.computed <= 2 * primed.block
+    np.testing.assert_array_equal(a, b)

@@ -60,6 +60,7 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
     plan, _ = load_program(path)
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
     runtime = Runtime(plan, rate=rate, seed=seed, behaviour=behaviour, filter=filter_name)
+    runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
     mapping = PuppetMap(plan, faces=faces, moods=moods)
     puppeteer = Puppeteer(mapping)
     controller = open_controller(input_spec)

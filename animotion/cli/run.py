@@ -34,6 +34,7 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
     plan, _ = load_program(path)
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
     runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name)
+    runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
     motor = MotorProcess(rig, rate, watchdog=watchdog)
     motor.start()  # DriverError (e.g. a missing port) is reported by run_guarded
     where = f" on {rig.port}" if rig.port else ""

@@ -206,6 +206,7 @@ class PreviewSession:
         self.plan = plan
         self.rate = float(rate)
         self.runtime = Runtime(plan, rate=rate, seed=seed, behaviour=behaviour, scene=scene, filter=filter)
+        self.runtime.prime()  # fill the filter's look-ahead before the real-time thread starts
         self.lock = threading.Lock()  # the Runtime is not thread-safe: step, command and inspection take it
         self.stride = max(1, math.ceil(self.rate / MAX_STREAM_RATE - 1e-9))
         self.stream_rate = self.rate / self.stride
