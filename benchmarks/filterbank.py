@@ -1,6 +1,6 @@
 """Per-frame cost of the streaming filterbank (with its look-ahead) vs a per-frame lfilter FIR.
 
-    python benchmarks/filterbank.py [--dofs 10] [--seconds 20]
+    python benchmarks/filterbank.py [--dofs 10] [--seconds 20] [--quick]
 
 For 10 DOFs at 30 Hz and at 1 kHz: the time of each FilterStream.next() (median, p99,
 max) and the amortized mean including the stream's start-up, and the same for a
@@ -101,7 +101,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dofs", type=int, default=10)
     ap.add_argument("--seconds", type=float, default=20.0, help="seconds of motion streamed per rate")
+    ap.add_argument("--quick", action="store_true", help="3 s per rate (a smoke run, noisier figures)")
     args = ap.parse_args()
+    if args.quick:
+        args.seconds = min(args.seconds, 3.0)
     print(f"filterbank streaming benchmark: {args.dofs} DOFs, NERVOUS gains, {args.seconds:g} s per rate")
     print("source: a cheap explicit function of time (sines); compositor cost is not included")
     print("times in microseconds per frame; 'mean' is amortized over the steady run (first frame excluded)\n")

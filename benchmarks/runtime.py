@@ -1,13 +1,17 @@
-"""Runtime benchmarks: per-frame step, one hour of batch render, a large figure.
+"""Runtime benchmarks: per-frame step, real-time worst cases, a puppeteer session, batch.
 
     python benchmarks/runtime.py [--quick]
 
-Each figure is printed with its ratio to the object-per-mapping baseline
-(`benchmarks/naive.py`) measured in the same run on the same compiled plan.
+Each figure is printed beside its goal, and step costs with their ratio (of means and of
+p99) to the object-per-mapping baseline (`benchmarks/naive.py`) measured in the same run
+on the same compiled plan.  Real time is about the worst frame, not the median: the
+puppeteer case steps at 1 kHz with the filter on and a live command every 100 ms and
+counts the frames over the 1 ms budget.  Timings on a shared machine are noisy.
 """
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -18,7 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from naive import NaiveRuntime  # noqa: E402
 
-from animotion.compiler import compile_source  # noqa: E402
+from animotion.compiler import build, compile_source  # noqa: E402
+from animotion.runtime import commands as C  # noqa: E402
 from animotion.runtime.engine import Runtime  # noqa: E402
 
 FUNCS = ["N1", "N2", "N3", "rsin", "rcos", "rsin(t / 3)", "0.8 * rsin(t / 3) + 0.2 * N1", "N2(t * 0.5)"]
@@ -66,15 +71,123 @@ def per_frame(step, frames: int, warm: int = 200) -> np.ndarray:
     return out / 1000.0  # µs
 
 
-def report_step(label: str, plan, rate: float, frames: int, target_us: float) -> None:
+def pct(x: np.ndarray, q: float) -> float:
+    return float(np.percentile(x, q))
+
+
+def report_step(label: str, plan, rate: float, frames: int, goal_ratio: float) -> None:
     ours = per_frame(Runtime(plan, rate=rate, behaviour="MAIN").step, frames)
     base = per_frame(NaiveRuntime(plan, "MAIN", rate).step, frames)
-    # the ratio compares means: our median is flattered by computing frames ahead in
-    # blocks, the mean is what a frame really costs on average
+    # our median is flattered by computing frames ahead in blocks: the mean is what a
+    # frame costs on average, p99 what a refill costs
+    r_mean, r_p99 = base.mean() / ours.mean(), pct(base, 99) / pct(ours, 99)
     print(
-        f"{label}: step median {np.median(ours):.1f} µs, p99 {np.percentile(ours, 99):.1f} µs, mean {ours.mean():.1f} µs"
-        f" (target ≤ {target_us:g} µs) | baseline median {np.median(base):.1f} µs, mean {base.mean():.1f} µs"
-        f" | ratio of means {base.mean() / ours.mean():.1f}x faster"
+        f"{label}: step median {np.median(ours):.1f} µs, p99 {pct(ours, 99):.1f} µs, max {ours.max():.0f} µs,"
+        f" mean {ours.mean():.1f} µs | baseline median {np.median(base):.1f} µs, p99 {pct(base, 99):.1f} µs,"
+        f" mean {base.mean():.1f} µs\n    ratio of means {r_mean:.1f}x (goal ≥ {goal_ratio:g}x: {_verdict(r_mean >= goal_ratio)}),"
+        f" ratio of p99 {r_p99:.1f}x"
+    )
+
+
+def _verdict(ok: bool) -> str:
+    return "meets" if ok else "MISSES"
+
+
+def report_worst(plan, rate: float, budget_ms: float, goal_ms: float | None = None) -> None:
+    """The frames that hurt in real time, with the filter on: the first step (with and
+    without prime()), and the step that follows a live command."""
+    clock = time.perf_counter
+    rt = Runtime(plan, rate=rate, behaviour="CALM", filter="NERVOUS")
+    t0 = clock()
+    rt.step()
+    cold = (clock() - t0) * 1e3
+    rt = Runtime(plan, rate=rate, behaviour="CALM", filter="NERVOUS")
+    t0 = clock()
+    rt.prime()
+    prime = (clock() - t0) * 1e3
+    t0 = clock()
+    rt.step()
+    first = (clock() - t0) * 1e3
+    for _ in range(int(rate)):
+        rt.step()
+    after = []
+    for cmd in (C.Select("HAPPY"), C.Look(0.3, 0.6), C.Drive(0.4, 0.1)):
+        rt.command(cmd)
+        t0 = clock()
+        rt.step()
+        after.append((clock() - t0) * 1e3)
+        for _ in range(int(0.2 * rate)):
+            rt.step()
+    worst = max(first, *after)
+    goal = f", goal {goal_ms:g} ms" if goal_ms else ""
+    print(
+        f"filter on @{rate:g} Hz: first step {cold:.1f} ms unprimed; prime() {prime:.1f} ms, then first step {first:.3f} ms;"
+        f" step after a live command {max(after):.1f} ms (median of 3: {np.median(after):.1f})"
+        f"\n    worst step incl. the first and one after a command: {worst:.2f} ms"
+        f" (budget ≤ {budget_ms:g} ms{goal}: {_verdict(worst <= budget_ms)})"
+    )
+
+
+def report_puppeteer(plan, seconds: float, rate: float = 1000.0, budget_ms: float = 1.0) -> None:
+    """A puppeteer at 1 kHz, filter on, a live command every 100 ms (behaviour switches,
+    gaze and drive changes); each frame's time includes the command given before it."""
+    rng = np.random.default_rng(7)
+    moods = ["HAPPY", "CALM", "NERVOUS", "SURPRISED", "SLEEPY", "AFRAID", "CUTE", "ANGRY"]
+    rt = Runtime(plan, rate=rate, behaviour="CALM", filter="NERVOUS")
+    rt.prime()
+    n, every = int(seconds * rate), int(0.1 * rate)
+    times = np.empty(n)
+    clock = time.perf_counter_ns
+    for i in range(n):
+        t0 = clock()
+        if i and i % every == 0:
+            k = (i // every) % 3
+            if k == 0:
+                rt.command(C.Select(moods[(i // every // 3) % len(moods)]))
+            elif k == 1:
+                rt.command(C.Look(float(rng.uniform(0.2, 0.8)), float(rng.uniform(0.3, 0.7))))
+            else:
+                rt.command(C.Drive(float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-0.5, 0.5))))
+        rt.step()
+        times[i] = clock() - t0
+    ms = times / 1e6
+    over = int((ms > budget_ms).sum())
+    print(
+        f"puppeteer @{rate:g} Hz, filter on, a command every 100 ms, {seconds:g} s ({n:,} frames):"
+        f" p50 {pct(ms, 50) * 1e3:.1f} µs, p99 {pct(ms, 99) * 1e3:.0f} µs, p99.9 {pct(ms, 99.9):.1f} ms,"
+        f" max {ms.max():.1f} ms, mean {ms.mean() * 1e3:.0f} µs"
+        f"\n    frames over the {budget_ms:g} ms budget: {over} of {n} (goal 0: {_verdict(over == 0)})"
+    )
+
+
+def _render_child(filt: str, seconds: float) -> tuple[float, float]:
+    """Render the pet's demo scene for `seconds` at 1 kHz in a fresh process: (seconds, peak MB)."""
+    code = (
+        "import resource, sys, time\n"
+        "from animotion.compiler import build\n"
+        "from animotion.runtime.engine import Runtime, frame_count\n"
+        "plan = build('pet.act').plan\n"
+        f"rt = Runtime(plan, rate=1000.0, scene='demo', filter={filt!r})\n"
+        "t0 = time.perf_counter()\n"
+        f"r = rt.render_frames(frame_count({seconds!r}, 1000.0), with_activations=False)\n"
+        "took = time.perf_counter() - t0\n"
+        "assert r.values.shape[0] and (r.values == r.values).all()\n"
+        "print(took, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    return float(out[0]), float(out[1])
+
+
+def report_filtered_batch(seconds: float) -> None:
+    plain_s, plain_mb = _render_child(None, seconds)
+    filt_s, filt_mb = _render_child("NERVOUS", seconds)
+    hour = seconds / 3600
+    print(
+        f"batch render of pet.act's demo, {hour:g} h at 1 kHz: unfiltered {plain_s:.1f} s, peak {plain_mb:.0f} MB;"
+        f" NERVOUS {filt_s:.1f} s, peak {filt_mb:.0f} MB"
+        f"\n    filtered / unfiltered time {filt_s / plain_s:.2f}x (goal ≤ 3x: {_verdict(filt_s <= 3 * plain_s)}),"
+        f" filtered peak {filt_mb:.0f} MB (goal ≤ 1024 MB for 1 h: "
+        + (_verdict(filt_mb <= 1024) if hour >= 1 else "a quick run renders less; run without --quick") + ")"
     )
 
 
@@ -92,24 +205,29 @@ def report_batch(plan, seconds: float, base_seconds: float) -> None:
         naive.step()
     base = (time.perf_counter() - t0) * (seconds / base_seconds)
     print(
-        f"batch render {seconds / 3600:g} h at 1 kHz ({len(r.times):,} frames): {ours:.2f} s (target ≤ 2 s for 1 h)"
+        f"batch render {seconds / 3600:g} h at 1 kHz ({len(r.times):,} frames): {ours:.2f} s (goal ≤ 2 s for 1 h)"
         f" | baseline {base:.1f} s (measured on {base_seconds:g} s, scaled) | ratio {base / ours:.0f}x faster"
     )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true", help="fewer frames (a smoke run, noisier figures)")
+    ap.add_argument("--quick", action="store_true", help="fewer frames and seconds (a smoke run, noisier figures)")
     args = ap.parse_args()
     frames = 1000 if args.quick else 5000
-    pet = compiled(figure(10, 26, 6, filters=False))
-    pet_f = compiled(figure(10, 26, 6, filters=True))
+    paper = compiled(figure(10, 26, 6, filters=False))
+    paper_f = compiled(figure(10, 26, 6, filters=True))
     large = compiled(figure(100, 300, 30, filters=False))
-    print(f"animotion runtime benchmark ({'quick' if args.quick else 'full'})")
-    report_step("paper robot (10 DOFs, 26 actions, 6 weighted) @30 Hz", pet, 30.0, frames, 50)
-    report_step("paper robot with a filter declared (filterbank on) @30 Hz", pet_f, 30.0, frames, 50)
-    report_step("large figure (100 DOFs, 300 actions, 30 weighted) @30 Hz", large, 30.0, frames, 250)
-    report_batch(pet, 600.0 if args.quick else 3600.0, 5.0 if args.quick else 20.0)
+    pet = build("pet.act").plan
+    print(f"animotion runtime benchmark ({'quick' if args.quick else 'full'}; shared machine: timings are noisy)")
+    report_step("paper robot (10 DOFs, 26 actions, 6 weighted) @30 Hz", paper, 30.0, frames, 20)
+    report_step("paper robot with a filter declared (filterbank on) @30 Hz", paper_f, 30.0, frames, 10)
+    report_step("large figure (100 DOFs, 300 actions, 30 weighted) @30 Hz", large, 30.0, frames, 20)
+    report_worst(pet, 100.0, budget_ms=2.0)
+    report_worst(pet, 1000.0, budget_ms=1.0, goal_ms=0.25)
+    report_puppeteer(pet, 3.0 if args.quick else 60.0)
+    report_batch(paper, 600.0 if args.quick else 3600.0, 5.0 if args.quick else 20.0)
+    report_filtered_batch(60.0 if args.quick else 3600.0)
 
 
 if __name__ == "__main__":

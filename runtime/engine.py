@@ -314,25 +314,43 @@ class Runtime:
             saved = ext[h + e : h + hi + h].copy()
             ext[h + e : h + hi + h] = tail.x[:, cols]  # the extrapolated future past the segment
             g = gains[lo:hi] if hi == e else np.concatenate([gains[lo:e], tail.gains[:1]])  # old gains at e
-            keep = tuple(r - lo for r in (s - 1, s, e - 1, e) if lo <= r < hi)
-            base, lv = bank.combine_keeping(ext[lo : hi + 2 * h], g, hi - lo, keep)
-            ext[h + e : h + hi + h] = saved
-            c = gains_to_coeffs(g)
-            if i:
-                new = (base[0], base[1], lv[0], lv[1])
-                blends = switch_blends(s, old, new, (c[0], c[1]), length, none)
-            out = base[s - lo : hi - lo]  # frames s .. hi - 1
-            lb, ob = blends
-            if lb is not None:
-                out = out + np.einsum("nk,nkd->nd", c[s - lo :], lb.offsets(s, hi))
-            if ob is not None:
-                out = out + ob.offsets(s, hi)
-            x[s:e, cols] = out[: e - s]
-            if e < n:
-                def blended(r: int) -> np.ndarray:
-                    return lv[r - lo] + (lb.offsets(r, r + 1)[0] if lb is not None else 0.0)
 
-                old = (out[e - 1 - s], out[e - s], blended(e - 1), blended(e))
+            def into(a: int, b: int, y: np.ndarray, lo: int = lo, s: int = s, e: int = e) -> None:
+                a0, b0 = max(lo + a, s), min(lo + b, e)  # frames of this segment: its output
+                if a0 < b0:
+                    x[a0:b0, cols] = y[a0 - lo - a : b0 - lo - a]
+
+            keep = tuple(r - lo for r in (s - 1, s, e - 1, e) if lo <= r < hi)
+            kept = bank.combine_into(ext[lo : hi + 2 * h], g, hi - lo, into, keep)
+            ext[h + e : h + hi + h] = saved
+            end = min(e, s + int(np.ceil(length)) + 1)  # the offsets are 0 after the blend
+            c = gains_to_coeffs(g[: max(end, s + 1) - lo])
+            if i:
+                (y_p, lv_p), (y_f, lv_f) = kept[s - 1 - lo], kept[s - lo]
+                blends = switch_blends(s, old, (y_p, y_f, lv_p, lv_f), (c[0], c[1]), length, none)
+            lb, ob = blends
+            out = x[s:end, cols]
+            if lb is not None:
+                out += np.einsum("nk,nkd->nd", c[s - lo : end - lo], lb.offsets(s, end))
+            if ob is not None:
+                out += ob.offsets(s, end)
+            x[s:end, cols] = out
+            if e < n:
+                def blended(r: int) -> tuple[np.ndarray, np.ndarray]:
+                    y, lv = kept[r - lo]
+                    if r < end:  # the final output, offsets included
+                        return x[r, cols], lv + (lb.offsets(r, r + 1)[0] if lb is not None else 0.0)
+                    return y, lv
+
+                y_e, lv_e = kept[e - lo]
+                ce = gains_to_coeffs(g[e - lo])
+                if lb is not None and not lb.done(e):  # the old prediction at e, with its offsets
+                    lo_off = lb.offsets(e, e + 1)[0]
+                    y_e, lv_e = y_e + ce @ lo_off, lv_e + lo_off
+                if ob is not None and not ob.done(e):
+                    y_e = y_e + ob.offsets(e, e + 1)[0]
+                y_p, lv_p = blended(e - 1)
+                old = (x[e - 1, cols].copy(), y_e, lv_p, lv_e)
 
 def _describe(plan: Plan, e: Event) -> str:
     """A scene event as a plot label: `HAPPY`, `SLEEPY 0.5`, `gaze.x = 0.2`."""

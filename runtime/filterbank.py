@@ -22,6 +22,7 @@ held signal and streaming with a known future reproduces the offline result.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -142,39 +143,54 @@ class FilterBank:
     def _combine(self, p: np.ndarray, gains: np.ndarray, n: int, window: int = WINDOW) -> np.ndarray:
         """Output frames of p [n + 2*lookahead, D] in windows of `window` frames, each with a
         halo of `lookahead` either side: memory is O(window), not O(n), per level."""
-        return self.combine_keeping(p, gains, n, (), window)[0]
-
-    def combine_keeping(
-        self, p: np.ndarray, gains: np.ndarray, n: int, keep: tuple[int, ...] = (), window: int = WINDOW
-    ) -> tuple[np.ndarray, dict[int, np.ndarray]]:
-        """`_combine`, and the levels G_0 .. G_7 [8, D] at the output rows in `keep`."""
-        c = gains_to_coeffs(gains)
-        if c.ndim == 1:
-            c = np.broadcast_to(c, (n, N_GAINS))
-        elif c.shape[0] != n:
-            raise ValueError(f"per-frame gains have {c.shape[0]} rows for {n} frames")
-        h = self.lookahead
         y = np.empty((n,) + p.shape[1:])
-        kept: dict[int, np.ndarray] = {}
+
+        def into(a: int, b: int, ya: np.ndarray) -> None:
+            y[a:b] = ya
+
+        self.combine_into(p, gains, n, into, window=window)
+        return y
+
+    def combine_into(
+        self,
+        p: np.ndarray,
+        gains: np.ndarray,
+        n: int,
+        sink: Callable[[int, int, np.ndarray], None],
+        keep: tuple[int, ...] = (),
+        window: int = WINDOW,
+    ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Like `_combine`, but hand each window's output rows a..b-1 to sink(a, b, y[b - a, D])
+        (the buffer is reused), and return {row: (y [D], levels G_0 .. G_7 [8, D])} for the
+        output rows in `keep`.  gains: [8] or [n, 8]."""
+        g_all = np.asarray(gains, dtype=np.float64)
+        if g_all.ndim == 2 and g_all.shape[0] != n:
+            raise ValueError(f"per-frame gains have {g_all.shape[0]} rows for {n} frames")
+        h = self.lookahead
+        kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         scratch = None
+        ybuf = np.empty((min(n, window),) + p.shape[1:])
         for a in range(0, n, window):
             b = min(n, a + window)
-            ca = c[a:b]
+            ca = gains_to_coeffs(g_all[a:b] if g_all.ndim == 2 else g_all)
+            ca = np.broadcast_to(ca, (b - a, N_GAINS))
+            ya = ybuf[: b - a]
             here = [r for r in keep if a <= r < b]
             if not here and np.all(ca[:, 1:] == 0.0):  # unit (or uniform) gains: no need to run the cascade
-                np.multiply(ca[:, :1], p[h + a : h + b], out=y[a:b])
+                np.multiply(ca[:, :1], p[h + a : h + b], out=ya)
+                sink(a, b, ya)
                 continue
             if scratch is None:
                 scratch = self._scratch(min(n, window) + 2 * h, p.shape[1:])
-            ya = y[a:b]
             ya[:] = 0.0
             lv = self.levels(p[a : b + 2 * h], scratch)
             for k, g in enumerate(lv):
                 r = self.reach[k]
                 ya += ca[:, k, None] * g[r : r + b - a]
             for row in here:
-                kept[row] = np.stack([g[r + row - a] for g, r in zip(lv, self.reach)])
-        return y, kept
+                kept[row] = (ya[row - a].copy(), np.stack([g[r + row - a] for g, r in zip(lv, self.reach)]))
+            sink(a, b, ya)
+        return kept
 
     # ------------------------------------------------------------ offline
     def apply(self, x: np.ndarray, gains: np.ndarray) -> np.ndarray:
