@@ -7,34 +7,19 @@ import pytest
 from animotion.compiler import build, compile_source
 from animotion.runtime import commands as C
 from animotion.runtime.engine import Runtime, entry_frame, render
+from test_runtime_integration import SOURCE as BASE
 
-SOURCE = """
-robot r {
-    dof NECK    absolute rest 0.6
-    dof EYELID  absolute rest 1.0
-    dof HEADYAW absolute rest 0.5
-    dof WHEEL   relative
-}
-noise NOISE1 seed 1
-noise NOISE2 seed 2
-function BLINK = trigger(rcos, rate 0.5 /s, gap 1 s, length 0.25 s)
-action NEUTRAL { (NECK, 0.55, 0.75, NOISE1) }
-action BLINKING { (EYELID, 0.0, 1.0, BLINK) }
-action BOB tempo 2 { (NECK, 0.4, 0.8, rsin), (WHEEL, -0.2, 0.2, rsin) }
-action GAZE { (HEADYAW, gaze.x - 0.05, gaze.x + 0.05, NOISE2) }
+# the integration tests' robot and behaviours, and a fast dip to watch for anticipation
+SOURCE = BASE + """
 action DIP { (NECK, 0.1, 0.15, NOISE1) }
-filter NERVOUS gains 2.0 2.0 1.6 1.3 1.0 1.0 1.0
-filter LUGUBRIOUS gains 0.4 0.5 0.7 1.0 1.3 1.4 1.4
-behaviour CALM group mood { [NEUTRAL, 1.0], [BLINKING, 1.0], [GAZE, 1.0] }
-behaviour JITTERY group mood rise 0.4 s filter NERVOUS { [NEUTRAL, 1.0], [BOB, 0.5], [BLINKING, 1.0], [GAZE, 1.0] }
 behaviour LOW group mood rise 0.3 s { [DIP, 1.0], [BLINKING, 1.0], [GAZE, 1.0] }
-scene switch {
+scene causal {
     at 0 s CALM
     at 3 s JITTERY
     at 5 s look 0.2 0.5
     at 7 s LOW
 }
-scene switch_without_low {
+scene causal_without_low {
     at 0 s CALM
     at 3 s JITTERY
     at 5 s look 0.2 0.5
@@ -64,13 +49,13 @@ def _live(plan, rate, seconds, filt=None):
 @pytest.mark.parametrize("rate, seconds, filt", [(30.0, 12.0, None), (30.0, 12.0, "LUGUBRIOUS"), (1000.0, 8.0, None)])
 def test_a_scene_equals_the_same_commands_given_live(plan, rate, seconds, filt):
     live = _live(plan, rate, seconds, filt)
-    rt = Runtime(plan, rate=rate, scene="switch", filter=filt)
+    rt = Runtime(plan, rate=rate, scene="causal", filter=filt)
     scene = np.array([rt.step() for _ in range(len(live))])
-    batch = render(plan, scene="switch", duration=seconds, rate=rate, filter=filt).values
+    batch = render(plan, scene="causal", duration=seconds, rate=rate, filter=filt).values
     np.testing.assert_allclose(scene, live, atol=1e-9, rtol=0)
     np.testing.assert_allclose(batch, live, atol=1e-9, rtol=0)
     # the filter did act: JITTERY's NERVOUS filter changes the neck against the raw motion
-    raw = Runtime(plan, rate=rate, scene="switch", filter=filt).compute(0, len(live)).x
+    raw = Runtime(plan, rate=rate, scene="causal", filter=filt).compute(0, len(live)).x
     assert np.max(np.abs(scene[:, 0] - raw[:, 0])) > 1e-3
 
 
@@ -78,20 +63,20 @@ def test_a_scene_equals_the_same_commands_given_live(plan, rate, seconds, filt):
 def test_nothing_moves_before_its_event(plan, rate):
     """The same filtered run with and without the 7 s event: identical up to and including
     the frame at 7 s (the old look-ahead dipped the neck seconds before)."""
-    with_low = render(plan, scene="switch", duration=10.0, rate=rate, filter="NERVOUS").values
-    without = render(plan, scene="switch_without_low", duration=10.0, rate=rate, filter="NERVOUS").values
+    with_low = render(plan, scene="causal", duration=10.0, rate=rate, filter="NERVOUS").values
+    without = render(plan, scene="causal_without_low", duration=10.0, rate=rate, filter="NERVOUS").values
     t = np.arange(len(with_low)) / rate
     before = t <= 7.0
     np.testing.assert_array_equal(with_low[before], without[before])
     assert np.max(np.abs(with_low[~before, 0] - without[~before, 0])) > 0.1  # and then it dips
     # stepwise too, frame for frame
-    rt = Runtime(plan, rate=rate, scene="switch", filter="NERVOUS")
+    rt = Runtime(plan, rate=rate, scene="causal", filter="NERVOUS")
     np.testing.assert_allclose([rt.step() for _ in range(len(t))], with_low, atol=1e-9, rtol=0)
 
 
 def test_the_change_enters_continuously(plan):
     """At 1 kHz the neck's position and velocity stay continuous across each event."""
-    x = render(plan, scene="switch", duration=8.0, rate=1000.0).values[:, 0]
+    x = render(plan, scene="causal", duration=8.0, rate=1000.0).values[:, 0]
     v = np.diff(x) * 1000.0
     a = np.abs(np.diff(v))
     for t in (3.0, 5.0, 7.0):
@@ -101,8 +86,8 @@ def test_the_change_enters_continuously(plan):
 
 
 def test_30hz_and_1khz_agree_on_a_filtered_scene(plan):
-    lo = render(plan, scene="switch", duration=10.0, rate=30.0, filter="LUGUBRIOUS").values
-    hi = render(plan, scene="switch", duration=10.0, rate=1000.0, filter="LUGUBRIOUS").values
+    lo = render(plan, scene="causal", duration=10.0, rate=30.0, filter="LUGUBRIOUS").values
+    hi = render(plan, scene="causal", duration=10.0, rate=1000.0, filter="LUGUBRIOUS").values
     # common instants every 0.1 s. Until the first event after the start the bank alone
     # differs (docs/filterbank.md); after one, each rate takes it in at its next frame,
     # 33 ms after the event at 30 Hz and 1 ms at 1 kHz, which a fast move (LOW rises in
@@ -152,8 +137,8 @@ class _Counting(Runtime):
 
 @pytest.mark.parametrize("rate", [30.0, 1000.0])
 def test_prime_does_the_first_steps_work_ahead_and_changes_nothing(plan, rate):
-    plain = Runtime(plan, rate=rate, scene="switch", filter="LUGUBRIOUS")
-    primed = _Counting(plan, rate=rate, scene="switch", filter="LUGUBRIOUS")
+    plain = Runtime(plan, rate=rate, scene="causal", filter="LUGUBRIOUS")
+    primed = _Counting(plan, rate=rate, scene="causal", filter="LUGUBRIOUS")
     primed.prime()
     ahead = primed.computed
     assert ahead >= primed._stream.horizon  # noqa: SLF001 - the whole look-ahead is there
