@@ -30,6 +30,12 @@ def frame_count(duration: float, rate: float) -> int:
     return max(0, int(np.floor(duration * rate + 1e-9)))
 
 
+def default_block(rate: float) -> int:
+    """Most frames computed ahead per refill: 64 at 1 kHz and above, up to 16 times more
+    (same cost per refill relative to the frame period) at lower rates."""
+    return 64 * int(min(16, max(1, round(1000.0 / rate))))
+
+
 def entry_frame(t: float, rate: float) -> int:
     """The frame at which an event at time t enters the filter's look-ahead: the first
     frame after t (a live command at the time of frame i acts from frame i + 1); events
@@ -107,9 +113,13 @@ class Runtime:
         self.timeline = Timeline(Dynamics(plan, tempo_warp=tempo_warp, initial_filter=initial_filter), events)
         self.scene_end = max((e.time for e in events), default=0.0)
         self.filtering = len(plan.filter_names) > 0
-        # frames computed ahead per refill: small enough that a refill fits inside one
-        # frame period even at 1 kHz, large enough to amortize numpy call overhead
-        self.block = int(block or 64)
+        # Frames computed ahead per refill. A refill costs a fixed call overhead (~0.5 ms)
+        # plus ~1.5 µs a frame, so: 64 frames right after a command (a puppet may send
+        # one every frame, and a command drops what was computed ahead), then doubling
+        # while no command comes, up to `block` — 64 at 1 kHz (a refill fits in a frame
+        # period), more at lower rates, where a frame period is longer (1024 at 30 Hz).
+        self.block = int(block) if block else default_block(self.rate)
+        self._span = min(64, self.block)  # the next refill's size
         self.frame = 0  # index of the next frame step() returns
         self.time = 0.0  # time of the last frame returned
         self._cache: tuple[int, int, Frames] | None = None  # frames served to the filter stream
@@ -151,11 +161,17 @@ class Runtime:
         `self.block` frames at a time and serve slices (valid until a command)."""
         c = self._cache
         if c is None or not (c[0] <= start and stop <= c[1]):
-            span = max(stop - start, self.block)
+            span = max(stop - start, self._refill())
             c = self._cache = (start, start + span, self.compute(start, start + span, before=self._cutoff(self._present)))
         i, j = start - c[0], stop - c[0]
         fr = c[2]
         return Frames(fr.x[i:j], fr.activations[i:j], None if fr.gains is None else fr.gains[i:j])
+
+    def _refill(self) -> int:
+        """Frames to compute ahead now; the next refill doubles it, up to `self.block`."""
+        n = self._span
+        self._span = min(2 * n, self.block)
+        return n
 
     def _cutoff(self, frame: int) -> float:
         """The look-ahead at `frame` sees the events before the frame's time (at frame 0: those at 0)."""
@@ -182,7 +198,7 @@ class Runtime:
             y = self._stream.next()
         else:
             if self._block_x is None or not (self._block_start <= n < self._block_start + len(self._block_x)):
-                self._block_start, self._block_x = n, self.compute(n, n + self.block).x
+                self._block_start, self._block_x = n, self.compute(n, n + self._refill()).x
             y = self._block_x[n - self._block_start]
         self.time = n / self.rate
         self.frame = n + 1
@@ -201,6 +217,7 @@ class Runtime:
         self._cache = None
         self._block_x = None
         self._present, self._pending = self.frame, None
+        self._span = min(64, self.block)
 
     def prime(self) -> None:
         """Do now the work the next `step()` would do first: fill the filter's look-ahead
@@ -211,7 +228,7 @@ class Runtime:
                 self._pending = self.timeline.first_event_from(self._cutoff(self._present))
             self._stream.prime()
         elif self._block_x is None:
-            self._block_start, self._block_x = self.frame, self.compute(self.frame, self.frame + self.block).x
+            self._block_start, self._block_x = self.frame, self.compute(self.frame, self.frame + self._refill()).x
 
     def _resolve(self, cmd: C.Command, t: float) -> list[Event]:
         plan = self.plan

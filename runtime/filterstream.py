@@ -139,7 +139,7 @@ class FilterStream:
         self.source = source
         self._coeffs = gains_to_coeffs
         self.gains = gains
-        self.block = int(block) if block is not None else max(4, round(bank.rate / 30.0))
+        self.block = int(block) if block is not None else max(16, round(bank.rate / 30.0))
         if self.block < 1:
             raise ValueError("block must be at least 1 frame")
         self.blend_time = float(blend_time)
