@@ -9,6 +9,7 @@ Hz and a 1 kHz run agree at their common times, and stepwise equals batch.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -126,6 +127,9 @@ class Runtime:
         self._block_start, self._block_x = 0, None  # frames computed ahead (unfiltered plans)
         self._stream = None
         self._bank = None
+        self._coarse = None  # the bands on a coarse grid (runtimes above COARSE_RATE)
+        self._coarse_cache: list[tuple[int, int, Frames]] | None = None
+        self._block_fr: Frames | None = None  # frames computed ahead, with gains (coarse path)
         # The filter's look-ahead is causal: it extrapolates the state as it is at frame
         # `_present` (events before that frame's time) and never reads a later event;
         # `_pending` is the time of the first event it has not seen yet (None: not known).
@@ -134,17 +138,25 @@ class Runtime:
         if self.filtering:
             from .filterbank import FilterBank, FilterStream
 
-            self._bank = FilterBank(self.rate)
-            self._stream = FilterStream(
-                self._bank, self._source_x, self._source_gains, mask=plan.dof_filtered.astype(bool)
-            )
+            from .multirate import CoarseBands, uses_coarse_grid
+
+            mask = plan.dof_filtered.astype(bool)
+            if uses_coarse_grid(self.rate):
+                self._coarse = CoarseBands(self.rate, self._coarse_x, self._coarse_gains, mask)
+                self._bank, self._stream = self._coarse.bank, self._coarse.stream
+            else:
+                self._bank = FilterBank(self.rate)
+                self._stream = FilterStream(self._bank, self._source_x, self._source_gains, mask=mask)
 
     # ------------------------------------------------------------ computing frames
     def compute(self, start: int, stop: int, out: np.ndarray | None = None, before: float | None = None) -> Frames:
         """Unfiltered frames start..stop-1 (DOF targets written into `out` if given).
 
         `before`: the present state extrapolated — only events earlier than that time count."""
-        t = np.arange(start, stop, dtype=np.float64) / self.rate
+        return self.compute_at(np.arange(start, stop, dtype=np.float64) / self.rate, out, before)
+
+    def compute_at(self, t: np.ndarray, out: np.ndarray | None = None, before: float | None = None) -> Frames:
+        """Unfiltered frames at the sorted times t (any times: the motion is a function of time)."""
         D, B = self.plan.n_dofs, self.plan.n_behaviours
         x = np.empty((len(t), D)) if out is None else out
         act = np.empty((len(t), B))
@@ -177,6 +189,25 @@ class Runtime:
         """The look-ahead at `frame` sees the events before the frame's time (at frame 0: those at 0)."""
         return frame / self.rate if frame > 0 else float(np.nextafter(0.0, 1.0))
 
+    def _coarse_frames(self, start: int, stop: int) -> Frames:
+        """The motion at grid times m / COARSE_RATE for the coarse bands (present state extrapolated)."""
+        # the last two ranges: a rebuild asks for the past again between its source and gains
+        cached = self._coarse_cache or []
+        c = next((c for c in cached if c[0] <= start and stop <= c[1]), None)
+        if c is None:
+            span = max(stop - start, 64)
+            t = np.arange(start, start + span, dtype=np.float64) / self._coarse.grid_rate
+            c = (start, start + span, self.compute_at(t, before=self._cutoff(self._present)))
+            self._coarse_cache = [c] + cached[:1]
+        i, j = start - c[0], stop - c[0]
+        return Frames(c[2].x[i:j], c[2].activations[i:j], c[2].gains[i:j])
+
+    def _coarse_x(self, start: int, stop: int) -> np.ndarray:
+        return self._coarse_frames(start, stop).x
+
+    def _coarse_gains(self, start: int, stop: int) -> np.ndarray:
+        return self._coarse_frames(start, stop).gains
+
     def _source_x(self, start: int, stop: int) -> np.ndarray:
         return self._cached(start, stop).x
 
@@ -193,9 +224,13 @@ class Runtime:
             if self._pending is None:
                 self._pending = self.timeline.first_event_from(self._cutoff(self._present))
             if self._pending < n / self.rate:  # a scheduled (or drive's) event has happened: it enters now
-                self._stream.invalidate(n)
-                self._present, self._pending, self._cache = n, None, None
-            y = self._stream.next()
+                self._enter(n)
+            if self._coarse is not None:
+                fr = self._ahead(n)
+                i = n - self._block_start
+                y = self._coarse.at(n, fr.x[i], fr.gains[i])
+            else:
+                y = self._stream.next()
         else:
             if self._block_x is None or not (self._block_start <= n < self._block_start + len(self._block_x)):
                 self._block_start, self._block_x = n, self.compute(n, n + self._refill()).x
@@ -203,19 +238,39 @@ class Runtime:
         self.time = n / self.rate
         self.frame = n + 1
         if n % 4096 == 4095:  # keep a long puppet session's command history bounded
-            keep = (self._bank.history if self._bank is not None else 0) / self.rate + 1.0
+            keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
             self.timeline.forget_before(self.time - keep)
         return np.array(y, dtype=np.float64)
+
+    def _enter(self, n: int, since: float | None = None) -> None:
+        """Events have entered the look-ahead at frame n, the first at time `since` (default:
+        the pending one): switch the filter to the present state."""
+        if self._coarse is not None:
+            self._coarse.invalidate(since=self._pending if since is None else since)
+        else:
+            self._stream.invalidate(n)
+        self._present, self._pending, self._cache, self._coarse_cache = n, None, None, None
+
+    def _ahead(self, n: int) -> Frames:
+        """The block of frames computed ahead that holds frame n (coarse path: with gains)."""
+        fr = self._block_fr
+        if fr is None or not (self._block_start <= n < self._block_start + len(fr.x)):
+            self._block_start, fr = n, self.compute(n, n + self._refill())
+            self._block_fr = fr
+        return fr
 
     def command(self, cmd: C.Command) -> None:
         """Apply a command now (at the time of the last frame returned)."""
         events = self._resolve(cmd, self.time)
-        if self._stream is not None:
-            self._stream.invalidate(self.frame)  # before the source changes
+        if self._coarse is not None:  # before the source changes; an event not yet entered enters too
+            pending = self.timeline.first_event_from(self._cutoff(self._present)) if self._pending is None else self._pending
+            self._coarse.invalidate(since=min(self.time, pending))
+        elif self._stream is not None:
+            self._stream.invalidate(self.frame)
         for ev in events:
             self.timeline.insert(ev)
-        self._cache = None
-        self._block_x = None
+        self._cache = self._coarse_cache = None
+        self._block_x = self._block_fr = None
         self._present, self._pending = self.frame, None
         self._span = min(64, self.block)
 
@@ -227,6 +282,8 @@ class Runtime:
             if self._pending is None:
                 self._pending = self.timeline.first_event_from(self._cutoff(self._present))
             self._stream.prime()
+            if self._coarse is not None:
+                self._ahead(self.frame)
         elif self._block_x is None:
             self._block_start, self._block_x = self.frame, self.compute(self.frame, self.frame + self._refill()).x
 
@@ -295,11 +352,44 @@ class Runtime:
             if progress is not None:
                 progress(stop, n)
         self._cache = None
-        if self._bank is not None and n:
+        if self._coarse is not None and n:
+            self._filter_coarse(x, gains)
+        elif self._bank is not None and n:
             self._filter_causal(x, gains)
         times = np.arange(n, dtype=np.float64) / self.rate
         events = [(e.time, _describe(plan, e)) for e in self.timeline.events if e.time < n / self.rate]
         return Render(times, x, act, list(plan.dof_names), list(plan.behaviour_names), events)
+
+    def _filter_coarse(self, x: np.ndarray, gains: np.ndarray) -> None:
+        """Coarse-grid bands in batch, by running the very stream step() runs: grid frames
+        are pulled in order and each event entry switches it at the grid frame where
+        step() would (the first one the frame before the entry did not pull)."""
+        co, n = self._coarse, len(x)
+        cols = np.flatnonzero(self.plan.dof_filtered.astype(bool))
+        if not len(cols):
+            return
+        first: dict[int, float] = {}  # entry frame -> the earliest event entering there
+        for e in self.timeline.events:
+            f = entry_frame(e.time, self.rate)
+            if 0 < f < n:
+                first[f] = min(first.get(f, np.inf), e.time)
+        switch = [(co.need(f - 1) + 1, f, first[f]) for f in sorted(first)]  # (grid frame, frame, time)
+        none = np.zeros(0, dtype=np.intp)
+        nodes: list[np.ndarray] = []  # grid frames base .. base + len - 1
+        base, k = 0, 0
+        for a in range(0, n, CHUNK):
+            b = min(n, a + CHUNK)
+            while base + len(nodes) <= co.need(b - 1):
+                m = base + len(nodes)
+                while k < len(switch) and switch[k][0] == m:
+                    self._enter(switch[k][1], since=switch[k][2])
+                    k += 1
+                nodes.append(co.pull())
+            lv = co.interpolate(np.stack(nodes)[:, :, cols], base, a, b)
+            x[a:b, cols] = co.output(x[a:b][:, cols], gains[a:b], lv, passthrough=none)
+            keep = max(0, math.floor(b * co.grid_rate / self.rate) - 1 - base)  # the next chunk starts there
+            del nodes[:keep]
+            base += keep
 
     def _filter_causal(self, x: np.ndarray, gains: np.ndarray) -> None:
         """Filter the filtered DOFs of x [n, D] (all events applied) in place, as step() would.

@@ -150,6 +150,7 @@ class FilterStream:
         self._lblend: Inertialization | None = None  # offset of the levels [8, D], weighted by the gains
         # at a pending change: emitted f - 1, predicted f, and the levels (with offsets) at f - 1 and f
         self._old: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._stale: int | None = None  # a pending change's first changed frame, if before it
         self._built = False
         m, n = self.block, bank.n_levels
         # While the current block starts at frame a, G_k is known for frames < a + lead[k]:
@@ -192,12 +193,29 @@ class FilterStream:
         self._frame += 1
         return row.copy()  # the caller may keep or change it; _last stays ours
 
-    def invalidate(self, frame: int | None = None) -> None:
+    def next_levels(self) -> tuple[np.ndarray, np.ndarray]:
+        """The levels of frame `frame` with their offsets [8, D], and its output offset [D]; then advance.
+
+        For a caller that combines the levels itself, with gains and G_0 of another rate:
+        its output is sum_k c_k levels[k] + offset.  Unfiltered DOFs get offsets 0."""
+        self.prime()
+        n = self._frame
+        row = self._take(n)  # also retires finished blends
+        levels = self._levels_at(n, blended=True)
+        off = self._blend.offset(n) if self._blend is not None else np.zeros(len(row))
+        self._last = row
+        self._frame += 1
+        return levels, off
+
+    def invalidate(self, frame: int | None = None, stale_from: int | None = None) -> None:
         """The source (and/or gains) is about to change for all frames >= frame (= self.frame).
 
         Call it before making the change: the stream records its current prediction for
         `frame` now, and on the next next() rebuilds from the new source and blends from
         the old prediction to the new one (position, and velocity as the step from frame - 1).
+        `stale_from`: the change began earlier, at that frame (a caller that hands out frames
+        ahead of its own output, like the coarse bands): the rebuild fetches the source's past
+        from there again instead of keeping what it had.
         """
         f = self._frame if frame is None else int(frame)
         if f != self._frame:
@@ -207,6 +225,7 @@ class FilterStream:
             return
         if self._old is not None:  # a second change before next(): make the first one now
             self._switch()
+        self._stale = None if stale_from is None else max(1, int(stale_from))
         predicted = self._take(f)
         self._old = (self._last, predicted, self._levels_at(f - 1, True), self._levels_at(f, True))
 
@@ -326,11 +345,17 @@ class FilterStream:
         new = self._fetch(f, f + lead[0])
         if not self._built:
             self._setup(new.shape[1])
+        stale = None
         if f == 0:
             past = np.repeat(new[:1], h + 1, axis=0)
         else:
             p = (f - 1 - h - lead[0]) % self._cap
             past = self._ring[p : p + h + 1, 0]
+            stale = self._stale if self._stale is not None and self._stale < f else None
+            if stale is not None:  # the source changed there too: fetch it again
+                past = past.copy()
+                a = max(stale, f - 1 - h)
+                past[a - (f - 1 - h) :] = self._fetch(a, f)
         lv = bank.levels(np.concatenate([past, new]))  # x = frames [f - 1 - h, f + lead[0])
         for k, g in enumerate(lv):
             first = f - 1 - bank.reach[k]
@@ -343,7 +368,7 @@ class FilterStream:
             p = (f - 1 - lead[0]) % self._cap
             if f == 0:  # frame -1 takes frame 0's gains
                 c_prev = c_new[:1]
-            elif self._cring_filled:  # unchanged before f, as promised
+            elif self._cring_filled and stale is None:  # unchanged before f, as promised
                 c_prev = self._cring[p : p + 1]
             else:  # the gains were constant until now
                 c_prev = self._gains(f - 1, f)
@@ -388,6 +413,7 @@ class FilterStream:
         self._blend = self._lblend = None
         f = self._frame
         new_prev = self._rebuild(f)
+        self._stale = None
         new = (new_prev, self._y[0], self._levels_at(f - 1), self._levels_at(f))
         coeffs = (self._coeff_at(f - 1), self._coeff_at(f))
         self._lblend, self._blend = switch_blends(f, old, new, coeffs, self.blend_time * self.bank.rate, self._pass)

@@ -130,9 +130,9 @@ class _Counting(Runtime):
 
     computed = 0
 
-    def compute(self, start, stop, out=None, before=None):
-        self.computed += stop - start
-        return super().compute(start, stop, out, before)
+    def compute_at(self, t, out=None, before=None):
+        self.computed += len(t)
+        return super().compute_at(t, out, before)
 
 
 @pytest.mark.parametrize("rate", [30.0, 1000.0])

@@ -1,0 +1,116 @@
+"""The filter's bands on a coarse grid, for high runtime rates.
+
+Level k >= 1 of the bank reads the motion only at multiples of 1/30 s from its own frame
+(taps 2^k / 30 s apart), so on a grid of `COARSE_RATE` (a multiple of 30 Hz) every tap is
+a grid point: the levels there are exact — the motion is a closed-form function of time
+and is simply evaluated at the grid's own times, nothing is resampled.  The bands' share
+of the output, B = y - c_0 G_0 (bands and blends), is then interpolated to the output
+frame with the cubic interpolant of its four nearest grid values (Catmull-Rom: C¹), while G_0 stays
+the motion at the frame itself: unit gains still return the motion bit for bit, and at a
+grid instant the output is exactly the coarse bank's.
+
+Why: a rebuild after a command evaluates ~1100 grid frames instead of ~8700 output frames
+at 1 kHz, and the cascade runs 8x fewer frames.  The switch to a new prediction happens at
+the stream's next grid frame (the frames already handed to the interpolation stay as
+they were), the same frame for a scene event and for the same command given live.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from .filterbank import FilterBank, FilterStream, gains_to_coeffs
+
+COARSE_RATE = 120.0  # Hz: the bands' grid above it (4 samples per 1/30 s tap)
+
+
+def uses_coarse_grid(rate: float) -> bool:
+    """Runtimes faster than the grid filter their bands on it."""
+    return rate > COARSE_RATE
+
+
+def catmull_rom(phi: np.ndarray) -> np.ndarray:
+    """Catmull-Rom weights [len(phi), 4] on nodes -1, 0, 1, 2 for points phi in [0, 1].
+
+    Interpolating, local (4 nodes) and C¹ across nodes — a Lagrange cubic's slope would jump
+    at every grid frame, a velocity kink the motor would feel at 120 Hz."""
+    p = np.asarray(phi, dtype=np.float64)[:, None]
+    p2, p3 = p * p, p * p * p
+    return np.concatenate(
+        [(-p3 + 2.0 * p2 - p) / 2.0, (3.0 * p3 - 5.0 * p2 + 2.0) / 2.0, (-3.0 * p3 + 4.0 * p2 + p) / 2.0, (p3 - p2) / 2.0],
+        axis=1,
+    )
+
+
+class CoarseBands:
+    """The band levels G_1 .. G_7 (with their blend offsets) on the coarse grid, interpolated
+    to output frames; the output frame combines them with its own gains and G_0.
+
+    source(m0, m1) / gains(m0, m1): the motion and gains at grid times m / COARSE_RATE
+    (asked for the same ranges).  Grid frames are pulled as the output frames need them
+    (up to `need(n)`), so `invalidate()` (before the source changes) switches at the next
+    grid frame not yet pulled.
+    """
+
+    def __init__(self, rate: float, source: Callable, gains: Callable, mask: np.ndarray, blend_time: float = 0.5) -> None:
+        self.rate = float(rate)
+        self.grid_rate = COARSE_RATE
+        self.bank = FilterBank(COARSE_RATE)
+        self.stream = FilterStream(self.bank, source, gains, mask=mask, blend_time=blend_time)
+        #: DOFs the filter leaves alone: the output there is the motion itself
+        self.stream_pass = np.flatnonzero(~np.asarray(mask, dtype=bool))
+        self._nodes: list[np.ndarray] = []  # [8, D]: G_1 .. G_7 and the output offset, grid frames _base ..
+        self._base = 0
+
+    def need(self, n: int) -> int:
+        """The last grid frame output frame n reads."""
+        return math.floor(n * COARSE_RATE / self.rate + 1e-9) + 2
+
+    def invalidate(self, since: float) -> None:
+        """The motion changes after time `since` (call before it does). Grid frames after it
+        that were already pulled stay as they were handed out, but the new prediction
+        re-reads the motion there."""
+        self.stream.invalidate(self.stream.frame, stale_from=math.floor(since * COARSE_RATE + 1e-9) + 1)
+
+    def prime(self) -> None:
+        self.stream.prime()
+
+    def pull(self) -> np.ndarray:
+        """The next grid frame: [8, D] = levels G_1 .. G_7 with their offsets, then the output offset."""
+        levels, off = self.stream.next_levels()
+        return np.concatenate([levels[1:], off[None, :]])
+
+    def output(self, x: np.ndarray, gains: np.ndarray, nodes: np.ndarray, passthrough: np.ndarray | None = None) -> np.ndarray:
+        """y = c_0 x + sum_{k>=1} c_k G_k + offset from interpolated nodes [..., 8, D], the
+        frames' own motion x [..., D] and gains [..., 8]; DOFs in `passthrough` are x."""
+        c = gains_to_coeffs(gains)
+        y = c[..., :1] * x + np.einsum("...k,...kd->...d", c[..., 1:], nodes[..., :-1, :]) + nodes[..., -1, :]
+        keep = self.stream_pass if passthrough is None else passthrough
+        y[..., keep] = x[..., keep]
+        return y
+
+    def at(self, n: int, x: np.ndarray, gains: np.ndarray) -> np.ndarray:
+        """The filtered frame n from its motion x [D] and gains [8] (frames in order)."""
+        while self.stream.frame <= self.need(n):
+            self._nodes.append(self.pull())
+        u = n * COARSE_RATE / self.rate
+        i0 = math.floor(u + 1e-9)
+        drop = i0 - 1 - self._base  # grid frames no later frame reads
+        if drop > 0:
+            del self._nodes[:drop]
+            self._base += drop
+        w = catmull_rom(np.array([max(0.0, u - i0)]))[0]
+        rows = [self._nodes[max(i, 0) - self._base] for i in range(i0 - 1, i0 + 3)]  # before 0: held
+        return self.output(x, gains, w[0] * rows[0] + w[1] * rows[1] + w[2] * rows[2] + w[3] * rows[3])
+
+    def interpolate(self, nodes: np.ndarray, base: int, start: int, stop: int) -> np.ndarray:
+        """Nodes [M, 8, D] (grid frames base ..) interpolated to output frames start..stop-1 (the batch's)."""
+        u = np.arange(start, stop) * COARSE_RATE / self.rate
+        i0 = np.floor(u + 1e-9).astype(np.int64)
+        w = catmull_rom(np.maximum(0.0, u - i0))
+        out = np.zeros((stop - start,) + nodes.shape[1:])
+        for j in range(4):
+            out += w[:, j, None, None] * nodes[np.maximum(i0 - 1 + j, 0) - base]
+        return out
