@@ -113,16 +113,19 @@ def report_worst(plan, rate: float, budget_ms: float, goal_ms: float | None = No
     after = []
     for cmd in (C.Select("HAPPY"), C.Look(0.3, 0.6), C.Drive(0.4, 0.1)):
         rt.command(cmd)
-        t0 = clock()
-        rt.step()
-        after.append((clock() - t0) * 1e3)
+        worst = 0.0
+        for _ in range(int(0.05 * rate) + 1):  # above 120 Hz the rebuild comes a few frames later
+            t0 = clock()
+            rt.step()
+            worst = max(worst, (clock() - t0) * 1e3)
+        after.append(worst)
         for _ in range(int(0.2 * rate)):
             rt.step()
     worst = max(first, *after)
     goal = f", goal {goal_ms:g} ms" if goal_ms else ""
     print(
         f"filter on @{rate:g} Hz: first step {cold:.1f} ms unprimed; prime() {prime:.1f} ms, then first step {first:.3f} ms;"
-        f" step after a live command {max(after):.1f} ms (median of 3: {np.median(after):.1f})"
+        f" worst step in the 50 ms after a live command {max(after):.1f} ms (median of 3: {np.median(after):.1f})"
         f"\n    worst step incl. the first and one after a command: {worst:.2f} ms"
         f" (budget ≤ {budget_ms:g} ms{goal}: {_verdict(worst <= budget_ms)})"
     )

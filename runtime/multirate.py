@@ -74,9 +74,6 @@ class CoarseBands:
         re-reads the motion there."""
         self.stream.invalidate(self.stream.frame, stale_from=math.floor(since * COARSE_RATE + 1e-9) + 1)
 
-    def prime(self) -> None:
-        self.stream.prime()
-
     def pull(self) -> np.ndarray:
         """The next grid frame: [8, D] = levels G_1 .. G_7 with their offsets, then the output offset."""
         levels, off = self.stream.next_levels()
