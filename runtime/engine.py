@@ -9,6 +9,7 @@ Hz and a 1 kHz run agree at their common times, and stepwise equals batch.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -28,6 +29,26 @@ CHUNK = 16384  # frames per batch block: big enough for numpy, small enough for 
 def frame_count(duration: float, rate: float) -> int:
     """Frames in [0, duration): t = i / rate for i < duration · rate."""
     return max(0, int(np.floor(duration * rate + 1e-9)))
+
+
+def default_block(rate: float) -> int:
+    """Most frames computed ahead per refill: 64 at 1 kHz and above, up to 16 times more
+    (same cost per refill relative to the frame period) at lower rates."""
+    return 64 * int(min(16, max(1, round(1000.0 / rate))))
+
+
+def entry_frame(t: float, rate: float) -> int:
+    """The frame at which an event at time t enters the filter's look-ahead: the first
+    frame after t (a live command at the time of frame i acts from frame i + 1); events
+    at or before 0 are the initial state, frame 0."""
+    if t <= 0.0:
+        return 0
+    f = int(np.floor(t * rate)) + 1
+    while f > 1 and (f - 1) / rate > t:
+        f -= 1
+    while f / rate <= t:
+        f += 1
+    return f
 
 
 def scene_events(plan: Plan, scene: str | None, behaviour: str | None) -> list[Event]:
@@ -93,32 +114,54 @@ class Runtime:
         self.timeline = Timeline(Dynamics(plan, tempo_warp=tempo_warp, initial_filter=initial_filter), events)
         self.scene_end = max((e.time for e in events), default=0.0)
         self.filtering = len(plan.filter_names) > 0
-        # frames computed ahead per refill: small enough that a refill fits inside one
-        # frame period even at 1 kHz, large enough to amortize numpy call overhead
-        self.block = int(block or 64)
+        # Frames computed ahead per refill. A refill costs a fixed call overhead (~0.5 ms)
+        # plus ~1.5 µs a frame, so: 64 frames right after a command (a puppet may send
+        # one every frame, and a command drops what was computed ahead), then doubling
+        # while no command comes, up to `block` — 64 at 1 kHz (a refill fits in a frame
+        # period), more at lower rates, where a frame period is longer (1024 at 30 Hz).
+        self.block = int(block) if block else default_block(self.rate)
+        self._span = min(64, self.block)  # the next refill's size
         self.frame = 0  # index of the next frame step() returns
         self.time = 0.0  # time of the last frame returned
         self._cache: tuple[int, int, Frames] | None = None  # frames served to the filter stream
         self._block_start, self._block_x = 0, None  # frames computed ahead (unfiltered plans)
         self._stream = None
         self._bank = None
+        self._coarse = None  # the bands on a coarse grid (runtimes above COARSE_RATE)
+        self._coarse_cache: list[tuple[int, int, Frames]] | None = None
+        self._block_fr: Frames | None = None  # frames computed ahead, with gains (coarse path)
+        # The filter's look-ahead is causal: it extrapolates the state as it is at frame
+        # `_present` (events before that frame's time) and never reads a later event;
+        # `_pending` is the time of the first event it has not seen yet (None: not known).
+        self._present = 0
+        self._pending: float | None = None
         if self.filtering:
             from .filterbank import FilterBank, FilterStream
 
-            self._bank = FilterBank(self.rate)
-            self._stream = FilterStream(
-                self._bank, self._source_x, self._source_gains, mask=plan.dof_filtered.astype(bool)
-            )
+            from .multirate import CoarseBands, uses_coarse_grid
+
+            mask = plan.dof_filtered.astype(bool)
+            if uses_coarse_grid(self.rate):
+                self._coarse = CoarseBands(self.rate, self._coarse_x, self._coarse_gains, mask)
+                self._bank, self._stream = self._coarse.bank, self._coarse.stream
+            else:
+                self._bank = FilterBank(self.rate)
+                self._stream = FilterStream(self._bank, self._source_x, self._source_gains, mask=mask)
 
     # ------------------------------------------------------------ computing frames
-    def compute(self, start: int, stop: int, out: np.ndarray | None = None) -> Frames:
-        """Unfiltered frames start..stop-1 (DOF targets written into `out` if given)."""
-        t = np.arange(start, stop, dtype=np.float64) / self.rate
+    def compute(self, start: int, stop: int, out: np.ndarray | None = None, before: float | None = None) -> Frames:
+        """Unfiltered frames start..stop-1 (DOF targets written into `out` if given).
+
+        `before`: the present state extrapolated — only events earlier than that time count."""
+        return self.compute_at(np.arange(start, stop, dtype=np.float64) / self.rate, out, before)
+
+    def compute_at(self, t: np.ndarray, out: np.ndarray | None = None, before: float | None = None) -> Frames:
+        """Unfiltered frames at the sorted times t (any times: the motion is a function of time)."""
         D, B = self.plan.n_dofs, self.plan.n_behaviours
         x = np.empty((len(t), D)) if out is None else out
         act = np.empty((len(t), B))
         gains = np.empty((len(t), 8)) if self.filtering else None
-        for sl, dyn in self.timeline.segments(t):
+        for sl, dyn in self.timeline.segments(t, before):
             fr = self.compositor.frames(dyn, t[sl], self.filtering)
             x[sl], act[sl] = fr.x, fr.activations
             if gains is not None:
@@ -130,11 +173,40 @@ class Runtime:
         `self.block` frames at a time and serve slices (valid until a command)."""
         c = self._cache
         if c is None or not (c[0] <= start and stop <= c[1]):
-            span = max(stop - start, self.block)
-            c = self._cache = (start, start + span, self.compute(start, start + span))
+            span = max(stop - start, self._refill())
+            c = self._cache = (start, start + span, self.compute(start, start + span, before=self._cutoff(self._present)))
         i, j = start - c[0], stop - c[0]
         fr = c[2]
         return Frames(fr.x[i:j], fr.activations[i:j], None if fr.gains is None else fr.gains[i:j])
+
+    def _refill(self) -> int:
+        """Frames to compute ahead now; the next refill doubles it, up to `self.block`."""
+        n = self._span
+        self._span = min(2 * n, self.block)
+        return n
+
+    def _cutoff(self, frame: int) -> float:
+        """The look-ahead at `frame` sees the events before the frame's time (at frame 0: those at 0)."""
+        return frame / self.rate if frame > 0 else float(np.nextafter(0.0, 1.0))
+
+    def _coarse_frames(self, start: int, stop: int) -> Frames:
+        """The motion at grid times m / COARSE_RATE for the coarse bands (present state extrapolated)."""
+        # the last two ranges: a rebuild asks for the past again between its source and gains
+        cached = self._coarse_cache or []
+        c = next((c for c in cached if c[0] <= start and stop <= c[1]), None)
+        if c is None:
+            span = max(stop - start, 64)
+            t = np.arange(start, start + span, dtype=np.float64) / self._coarse.grid_rate
+            c = (start, start + span, self.compute_at(t, before=self._cutoff(self._present)))
+            self._coarse_cache = [c] + cached[:1]
+        i, j = start - c[0], stop - c[0]
+        return Frames(c[2].x[i:j], c[2].activations[i:j], c[2].gains[i:j])
+
+    def _coarse_x(self, start: int, stop: int) -> np.ndarray:
+        return self._coarse_frames(start, stop).x
+
+    def _coarse_gains(self, start: int, stop: int) -> np.ndarray:
+        return self._coarse_frames(start, stop).gains
 
     def _source_x(self, start: int, stop: int) -> np.ndarray:
         return self._cached(start, stop).x
@@ -149,27 +221,71 @@ class Runtime:
             raise ValueError(f"this runtime steps at {self.rate:g} Hz (dt = {self.period:g} s); make one with rate = 1 / dt")
         n = self.frame
         if self._stream is not None:
-            y = self._stream.next()
+            if self._pending is None:
+                self._pending = self.timeline.first_event_from(self._cutoff(self._present))
+            if self._pending < n / self.rate:  # a scheduled (or drive's) event has happened: it enters now
+                self._enter(n)
+            if self._coarse is not None:
+                fr = self._ahead(n)
+                i = n - self._block_start
+                y = self._coarse.at(n, fr.x[i], fr.gains[i])
+            else:
+                y = self._stream.next()
         else:
             if self._block_x is None or not (self._block_start <= n < self._block_start + len(self._block_x)):
-                self._block_start, self._block_x = n, self.compute(n, n + self.block).x
+                self._block_start, self._block_x = n, self.compute(n, n + self._refill()).x
             y = self._block_x[n - self._block_start]
         self.time = n / self.rate
         self.frame = n + 1
         if n % 4096 == 4095:  # keep a long puppet session's command history bounded
-            keep = (self._bank.history if self._bank is not None else 0) / self.rate + 1.0
+            keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
             self.timeline.forget_before(self.time - keep)
         return np.array(y, dtype=np.float64)
+
+    def _enter(self, n: int, since: float | None = None) -> None:
+        """Events have entered the look-ahead at frame n, the first at time `since` (default:
+        the pending one): switch the filter to the present state."""
+        if self._coarse is not None:
+            self._coarse.invalidate(since=self._pending if since is None else since)
+        else:
+            self._stream.invalidate(n)
+        self._present, self._pending, self._cache, self._coarse_cache = n, None, None, None
+
+    def _ahead(self, n: int) -> Frames:
+        """The block of frames computed ahead that holds frame n (coarse path: with gains)."""
+        fr = self._block_fr
+        if fr is None or not (self._block_start <= n < self._block_start + len(fr.x)):
+            self._block_start, fr = n, self.compute(n, n + self._refill())
+            self._block_fr = fr
+        return fr
 
     def command(self, cmd: C.Command) -> None:
         """Apply a command now (at the time of the last frame returned)."""
         events = self._resolve(cmd, self.time)
-        if self._stream is not None:
-            self._stream.invalidate(self.frame)  # before the source changes
+        if self._coarse is not None:  # before the source changes; an event not yet entered enters too
+            pending = self.timeline.first_event_from(self._cutoff(self._present)) if self._pending is None else self._pending
+            self._coarse.invalidate(since=min(self.time, pending))
+        elif self._stream is not None:
+            self._stream.invalidate(self.frame)
         for ev in events:
             self.timeline.insert(ev)
-        self._cache = None
-        self._block_x = None
+        self._cache = self._coarse_cache = None
+        self._block_x = self._block_fr = None
+        self._present, self._pending = self.frame, None
+        self._span = min(64, self.block)
+
+    def prime(self) -> None:
+        """Do now the work the next `step()` would do first: fill the filter's look-ahead
+        (or the first block), or rebuild it after a command.  Call it before a motor
+        process starts watching the frame timing; it changes no output."""
+        if self._stream is not None:
+            if self._pending is None:
+                self._pending = self.timeline.first_event_from(self._cutoff(self._present))
+            self._stream.prime()
+            if self._coarse is not None:
+                self._ahead(self.frame)
+        elif self._block_x is None:
+            self._block_start, self._block_x = self.frame, self.compute(self.frame, self.frame + self._refill()).x
 
     def _resolve(self, cmd: C.Command, t: float) -> list[Event]:
         plan = self.plan
@@ -223,34 +339,125 @@ class Runtime:
     def render_frames(self, n: int, *, with_activations: bool = True, progress: Callable[[int, int], None] | None = None) -> Render:
         """Frames 0..n-1 in one go (equal to n calls of step(), within 1e-9)."""
         plan = self.plan
-        ahead = self._bank.lookahead if self._bank is not None else 0
-        total = n + ahead
-        x = np.empty((total, plan.n_dofs))
+        x = np.empty((n, plan.n_dofs))
         act = np.empty((n, plan.n_behaviours)) if with_activations else None
         gains = np.empty((n, 8)) if self.filtering else None
-        for start in range(0, total, CHUNK):
-            stop = min(total, start + CHUNK)
+        for start in range(0, n, CHUNK):
+            stop = min(n, start + CHUNK)
             fr = self.compute(start, stop, out=x[start:stop])
-            keep = max(0, min(stop, n) - start)
-            if keep:
-                if act is not None:
-                    act[start : start + keep] = fr.activations[:keep]
-                if gains is not None:
-                    gains[start : start + keep] = fr.gains[:keep]
+            if act is not None:
+                act[start:stop] = fr.activations
+            if gains is not None:
+                gains[start:stop] = fr.gains
             if progress is not None:
-                progress(min(stop, n), n)
+                progress(stop, n)
         self._cache = None
-        if self._bank is not None:
-            mask = plan.dof_filtered.astype(bool)
-            values = x[:n].copy()
-            if mask.any():
-                values[:, mask] = self._bank.apply_future(x[:, mask], gains)
-        else:
-            values = x[:n]
+        if self._coarse is not None and n:
+            self._filter_coarse(x, gains)
+        elif self._bank is not None and n:
+            self._filter_causal(x, gains)
         times = np.arange(n, dtype=np.float64) / self.rate
         events = [(e.time, _describe(plan, e)) for e in self.timeline.events if e.time < n / self.rate]
-        return Render(times, values, act, list(plan.dof_names), list(plan.behaviour_names), events)
+        return Render(times, x, act, list(plan.dof_names), list(plan.behaviour_names), events)
 
+    def _filter_coarse(self, x: np.ndarray, gains: np.ndarray) -> None:
+        """Coarse-grid bands in batch, by running the very stream step() runs: grid frames
+        are pulled in order and each event entry switches it at the grid frame where
+        step() would (the first one the frame before the entry did not pull)."""
+        co, n = self._coarse, len(x)
+        cols = np.flatnonzero(self.plan.dof_filtered.astype(bool))
+        if not len(cols):
+            return
+        first: dict[int, float] = {}  # entry frame -> the earliest event entering there
+        for e in self.timeline.events:
+            f = entry_frame(e.time, self.rate)
+            if 0 < f < n:
+                first[f] = min(first.get(f, np.inf), e.time)
+        switch = [(co.need(f - 1) + 1, f, first[f]) for f in sorted(first)]  # (grid frame, frame, time)
+        none = np.zeros(0, dtype=np.intp)
+        nodes: list[np.ndarray] = []  # grid frames base .. base + len - 1
+        base, k = 0, 0
+        for a in range(0, n, CHUNK):
+            b = min(n, a + CHUNK)
+            while base + len(nodes) <= co.need(b - 1):
+                m = base + len(nodes)
+                while k < len(switch) and switch[k][0] == m:
+                    self._enter(switch[k][1], since=switch[k][2])
+                    k += 1
+                nodes.append(co.pull())
+            lv = co.interpolate(np.stack(nodes)[:, :, cols], base, a, b)
+            x[a:b, cols] = co.output(x[a:b][:, cols], gains[a:b], lv, passthrough=none)
+            keep = max(0, math.floor(b * co.grid_rate / self.rate) - 1 - base)  # the next chunk starts there
+            del nodes[:keep]
+            base += keep
+
+    def _filter_causal(self, x: np.ndarray, gains: np.ndarray) -> None:
+        """Filter the filtered DOFs of x [n, D] (all events applied) in place, as step() would.
+
+        Between two frames at which events enter, the look-ahead sees the actual motion up
+        to the next entry and, past it, the state extrapolated from the segment's start;
+        at each entry the output is carried from the old prediction to the new one by the
+        stream's own inertialization (`switch_blends`)."""
+        from .filterbank import gains_to_coeffs, switch_blends
+
+        bank, n = self._bank, len(x)
+        cols = np.flatnonzero(self.plan.dof_filtered.astype(bool))
+        if not len(cols):
+            return
+        h = bank.lookahead
+        entries = sorted({entry_frame(e.time, self.rate) for e in self.timeline.events} - {0})
+        bounds = [0] + [f for f in entries if f < n] + [n]
+        ext = np.empty((h + n + h + 1, len(cols)))  # frame r at row h + r; frames < 0 held at frame 0
+        ext[:h] = x[0, cols]
+        ext[h : h + n] = x[:, cols]
+        length = self._stream.blend_time * self.rate
+        none = np.zeros(0, dtype=np.intp)
+        blends: tuple = (None, None)  # (level offset, output offset) of the last entry
+        old = None  # the old prediction at the next entry: (emitted e-1, predicted e, levels at e-1, e)
+        for i, (s, e) in enumerate(zip(bounds[:-1], bounds[1:])):
+            lo = s - 1 if i else 0  # frame s - 1 gives the new prediction's step into s
+            hi = e + 1 if e < n else e  # and frame e the old prediction at the next entry
+            tail = self.compute(e, hi + h, before=self._cutoff(s))
+            saved = ext[h + e : h + hi + h].copy()
+            ext[h + e : h + hi + h] = tail.x[:, cols]  # the extrapolated future past the segment
+            g = gains[lo:hi] if hi == e else np.concatenate([gains[lo:e], tail.gains[:1]])  # old gains at e
+
+            def into(a: int, b: int, y: np.ndarray, lo: int = lo, s: int = s, e: int = e) -> None:
+                a0, b0 = max(lo + a, s), min(lo + b, e)  # frames of this segment: its output
+                if a0 < b0:
+                    x[a0:b0, cols] = y[a0 - lo - a : b0 - lo - a]
+
+            keep = tuple(r - lo for r in (s - 1, s, e - 1, e) if lo <= r < hi)
+            kept = bank.combine_into(ext[lo : hi + 2 * h], g, hi - lo, into, keep)
+            ext[h + e : h + hi + h] = saved
+            end = min(e, s + int(np.ceil(length)) + 1)  # the offsets are 0 after the blend
+            c = gains_to_coeffs(g[: max(end, s + 1) - lo])
+            if i:
+                (y_p, lv_p), (y_f, lv_f) = kept[s - 1 - lo], kept[s - lo]
+                blends = switch_blends(s, old, (y_p, y_f, lv_p, lv_f), (c[0], c[1]), length, none)
+            lb, ob = blends
+            out = x[s:end, cols]
+            if lb is not None:
+                out += np.einsum("nk,nkd->nd", c[s - lo : end - lo], lb.offsets(s, end))
+            if ob is not None:
+                out += ob.offsets(s, end)
+            x[s:end, cols] = out
+            if e < n:
+                def blended(r: int) -> tuple[np.ndarray, np.ndarray]:
+                    y, lv = kept[r - lo]
+                    if r < end:  # the final output, offsets included
+                        return x[r, cols], lv + (lb.offsets(r, r + 1)[0] if lb is not None else 0.0)
+                    return y, lv
+
+                y_e, lv_e = kept[e - lo]
+                ce = gains_to_coeffs(g[e - lo])
+                if lb is not None and not lb.done(e):  # the old prediction at e, with its offsets
+                    lo_off = lb.offsets(e, e + 1)[0]
+                    y_e, lv_e = y_e + ce @ lo_off, lv_e + lo_off
+                if ob is not None and not ob.done(e):
+                    y_e = y_e + ob.offsets(e, e + 1)[0]
+                y_p, lv_p = blended(e - 1)
+                old = (x[e - 1, cols].copy(), y_e, lv_p, lv_e)
 
 def _describe(plan: Plan, e: Event) -> str:
     """A scene event as a plot label: `HAPPY`, `SLEEPY 0.5`, `gaze.x = 0.2`."""
