@@ -7,16 +7,19 @@ the results for `lower.py`.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from animotion.diagnostics import DiagnosticBag, Related, Span
 from animotion.dsl import ast
+from animotion.runtime import bounds
 
 from .expressions import ExprCompiler, Node, render
 from .model import Model
 from .names import unknown
+from .numbers import check_number
 
-KIND_RANGE = {"absolute": (0.0, 1.0), "relative": (-1.0, 1.0)}
+KIND_RANGE = bounds.KIND_RANGE
 
 
 def dof_limits(dof: ast.Dof) -> tuple[float, float]:
@@ -59,6 +62,8 @@ class Checker:
         for decl in self.m.inputs.values():
             if decl.follow is not None:
                 self.positive(decl.follow, "a follow time")
+            if decl.default is not None:
+                self.number(decl.default, bounds.VALUE, "an input's default")
         for decl in self.m.noises.values():
             if decl.seed is not None:
                 self.seed(decl.seed)
@@ -75,19 +80,21 @@ class Checker:
         for flt in self.m.filters.values():
             if len(flt.gains) not in (7, 8):
                 self.bag.error("E309", f"a filter has 7 band gains and an optional DC gain; this one has {len(flt.gains)}", flt.name.span)
+            for gain in flt.gains:
+                self.number(gain, bounds.GAIN, "a filter gain")
         for scene in self.m.scenes.values():
             self.scene(scene)
         return self.out
 
     # ------------------------------------------------------------ helpers
+    def number(self, n, bound: bounds.Bound, what: str, low: tuple[str, str] | None = None) -> bool:
+        return check_number(self.bag, n, bound, what, low)
+
     def positive(self, q: ast.Quantity, what: str) -> bool:
-        if q.value <= 0:
-            self.bag.error("E304", f"{what} must be greater than 0", q.span)
-            return False
-        return True
+        return self.number(q, bounds.DURATION, what, ("E304", f"{what} must be greater than 0"))
 
     def seed(self, n: ast.Number) -> None:
-        if n.value < 0 or n.value != int(n.value) or n.value >= 2**63:
+        if not bounds.is_seed(n.value):
             self.bag.error("E312", "a seed must be a whole number ≥ 0", n.span)
 
     def lookup(self, table: dict, name: ast.Name, code: str, kind: str):
@@ -99,22 +106,24 @@ class Checker:
     # ------------------------------------------------------------ declarations
     def dof(self, dof: ast.Dof) -> None:
         lo, hi = KIND_RANGE[dof.kind]
-        if dof.range is not None:
+        if dof.range is not None and all(self.number(x, bounds.VALUE, "a range limit") for x in dof.range):
             a, b = dof.range
+            span = Span(a.span.path, a.span.line, a.span.col, b.span.end_line, b.span.end_col)
             if not (lo <= a.value < b.value <= hi):
-                span = Span(a.span.path, a.span.line, a.span.col, b.span.end_line, b.span.end_col)
                 self.bag.error("E310", f"a range needs {_fmt(lo)} ≤ LO < HI ≤ {_fmt(hi)} for a {dof.kind} DOF", span)
+            elif dof.kind == "relative" and not a.value <= 0.0 <= b.value:
+                self.bag.error("E323", "a relative DOF's range must contain 0: at 0 the wheel stops, and it must be able to", span)
         if dof.rest is not None:
             if dof.kind == "relative":
                 self.bag.error("E308", "a relative DOF rests at 0 (it takes velocities); remove `rest`", dof.rest_span or dof.rest.span)
-            else:
+            elif self.number(dof.rest, bounds.VALUE, "a rest position"):
                 rlo, rhi = dof_limits(dof)
                 if not rlo <= dof.rest.value <= rhi:
                     self.bag.error("E310", f"rest {_fmt(dof.rest.value)} is outside the DOF's range [{_fmt(rlo)}, {_fmt(rhi)}]", dof.rest.span)
 
     def action(self, action: ast.ActionDecl) -> None:
-        if action.tempo is not None and action.tempo.value <= 0:
-            self.bag.error("E303", "a tempo must be greater than 0", action.tempo.span)
+        if action.tempo is not None:
+            self.number(action.tempo, bounds.TEMPO, "a tempo", ("E303", "a tempo must be greater than 0"))
         seen: dict[str, ast.DofMap] = {}
         lowered: list[LoweredMap] = []
         for m in action.maps:
@@ -142,8 +151,7 @@ class Checker:
         seen: dict[str, ast.Weighted] = {}
         for item in beh.items:
             self.lookup(self.m.actions, item.action, "E206", "action")
-            if item.weight.value < 0:
-                self.bag.error("E302", "a weight must not be negative", item.weight.span)
+            self.number(item.weight, bounds.LEVEL, "a weight", ("E302", "a weight must not be negative"))
             if item.action.text in seen:
                 self.bag.error("E219", f"action `{item.action.text}` is listed twice in this behaviour", item.action.span,
                                Related(seen[item.action.text].action.span, "first listed here"))
@@ -158,21 +166,23 @@ class Checker:
     def inhibit(self, inh: ast.InhibitDecl) -> None:
         self.lookup(self.m.behaviours, inh.source, "E210", "behaviour")
         self.lookup(self.m.behaviours, inh.target, "E210", "behaviour")
-        if inh.strength.value < 0:
-            self.bag.error("E302", "an inhibition strength must not be negative", inh.strength.span)
+        self.number(inh.strength, bounds.LEVEL, "an inhibition strength", ("E302", "an inhibition strength must not be negative"))
 
     def drive(self, drv: ast.DriveDecl) -> None:
         if drv.rate is None or drv.urge is None:
             missing = " and ".join(w for w, v in (("`rate R /s`", drv.rate), ("`urge BEHAVIOUR`", drv.urge)) if v is None)
             self.bag.error("E320", f"a drive needs {missing}: how fast it grows, and what it makes the robot do", drv.name.span)
-        if drv.rate is not None and drv.rate.value <= 0:
-            self.bag.error("E305", "a drive's rate must be greater than 0", drv.rate.span)
-        if drv.decay is not None and drv.decay.value < 0:
-            self.bag.error("E302", "a drive's decay must not be negative", drv.decay.span)
-        if drv.start is not None and not 0.0 <= drv.start.value <= 1.0:
+        if drv.rate is not None:
+            self.number(drv.rate, bounds.DRIVE_RATE, "a drive's rate", ("E305", "a drive's rate must be greater than 0"))
+        if drv.decay is not None:
+            self.number(drv.decay, bounds.DRIVE_DECAY, "a drive's decay", ("E302", "a drive's decay must not be negative"))
+        if drv.start is not None and math.isfinite(drv.start.value) and not bounds.UNIT.contains(drv.start.value):
             self.bag.error("E321", "a drive starts between 0 and 1", drv.start.span)
-        if drv.level is not None and drv.level.value <= 0:
-            self.bag.error("E322", "an urge's level must be greater than 0 (0 would select nothing)", drv.level.span)
+        elif drv.start is not None:
+            self.number(drv.start, bounds.UNIT, "a drive's start")
+        if drv.level is not None:
+            self.number(drv.level, bounds.URGE_LEVEL, "an urge's level",
+                        ("E322", "an urge's level must be greater than 0 (0 would select nothing)"))
         for name in ((drv.urge,) if drv.urge is not None else ()) + drv.sated:
             self.lookup(self.m.behaviours, name, "E210", "behaviour")
 
@@ -180,21 +190,24 @@ class Checker:
         last: ast.Event | None = None
         for ev in scene.events:
             t = ev.time
-            if t.value < 0:
-                self.bag.error("E313", "a scene time must not be negative", t.span)
+            if not self.number(t, bounds.TIME, "a scene time", ("E313", "a scene time must not be negative")):
+                pass
             elif last is not None and t.value < last.time.value:
                 self.bag.error("E307", f"scene times must not decrease: {_fmt(t.value)} s comes after {_fmt(last.time.value)} s",
                                t.span, Related(last.time.span, "the earlier event"))
             last = ev
             if ev.kind in ("select", "release"):
                 self.lookup(self.m.behaviours, ev.target, "E210", "behaviour")
-                if ev.kind == "select" and ev.args and ev.args[0].value < 0:
-                    self.bag.error("E302", "a level must not be negative", ev.args[0].span)
+                if ev.kind == "select" and ev.args:
+                    self.number(ev.args[0], bounds.LEVEL, "a level", ("E302", "a level must not be negative"))
             elif ev.kind == "tempo":
                 self.lookup(self.m.actions, ev.target, "E206", "action")
-                if ev.args[0].value <= 0:
-                    self.bag.error("E303", "a tempo must be greater than 0", ev.args[0].span)
+                self.number(ev.args[0], bounds.TEMPO, "a tempo", ("E303", "a tempo must be greater than 0"))
+            elif ev.kind in ("look", "drive"):
+                for arg in ev.args:
+                    self.number(arg, bounds.VALUE, f"a {ev.kind} value")
             elif ev.kind == "set":
+                self.number(ev.args[0], bounds.VALUE, "an input value")
                 if self.exprs.input_channel(ev.input.name) is None:
                     names = [n for n in self.exprs.inputs.names if "~" not in n]  # not the follow() channels
                     self.bag.error("E211", unknown("input", ev.input.name, names), ev.input.span)

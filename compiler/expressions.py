@@ -23,11 +23,13 @@ import numpy as np
 
 from animotion.diagnostics import DiagnosticBag, Span
 from animotion.dsl import ast
+from animotion.runtime import bounds
 from animotion.runtime.ops import CALLABLE, OP_INDEX, OPS, PERIODIC
 from animotion.runtime.plan import BUILTIN_INPUTS
 
 from .model import Model
 from .names import unknown
+from .numbers import check_number
 
 DEFAULT_INPUT = (0.0, 0.25)  # default value, follow seconds of a declared input
 
@@ -355,8 +357,7 @@ class ExprCompiler:
         if src is None:
             self.bag.error("E211", unknown("input", e.input.name, self._input_index), e.input.span)
             return None
-        if e.time.value <= 0:
-            self.bag.error("E304", "a follow time must be greater than 0", e.time.span)
+        if not check_number(self.bag, e.time, bounds.DURATION, "a follow time", ("E304", "a follow time must be greater than 0")):
             return None
         key = (src, e.time.value)
         if key not in self._derived:
@@ -390,20 +391,17 @@ class ExprCompiler:
             if key not in seen:
                 self.bag.error("E311", f"trigger needs a `{key}` (e.g. `trigger(rcos, rate 0.3 /s, gap 2 s, length 0.25 s)`)", e.span)
                 ok = False
-        if "rate" in seen and seen["rate"].value.value <= 0:
-            self.bag.error("E305", "a rate must be greater than 0", seen["rate"].value.span)
-            ok = False
-        if "length" in seen and seen["length"].value.value <= 0:
-            self.bag.error("E304", "a trigger length must be greater than 0", seen["length"].value.span)
-            ok = False
-        if "gap" in seen and seen["gap"].value.value < 0:
-            self.bag.error("E306", "a gap must not be negative", seen["gap"].value.span)
-            ok = False
-        if "seed" in seen:
-            seed = seen["seed"].value.value
-            if seed < 0 or seed != int(seed) or seed >= 2**63:
-                self.bag.error("E312", "a seed must be a whole number ≥ 0", seen["seed"].value.span)
+        checks = {  # option: (bound, what, code and message below it)
+            "rate": (bounds.TRIGGER_RATE, "a trigger's rate", ("E305", "a rate must be greater than 0")),
+            "length": (bounds.DURATION, "a trigger length", ("E304", "a trigger length must be greater than 0")),
+            "gap": (bounds.GAP, "a trigger's gap", ("E306", "a gap must not be negative")),
+        }
+        for key, (bound, what, low) in checks.items():
+            if key in seen and not check_number(self.bag, seen[key].value, bound, what, low):
                 ok = False
+        if "seed" in seen and not bounds.is_seed(seen["seed"].value.value):
+            self.bag.error("E312", "a seed must be a whole number ≥ 0", seen["seed"].value.span)
+            ok = False
         if ok:
             site.rate = seen["rate"].value.value
             site.length = seen["length"].value.value

@@ -8,6 +8,8 @@ which bracket is still open and what it belongs to.
 """
 from __future__ import annotations
 
+import unicodedata
+
 from lark import Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
@@ -115,6 +117,9 @@ def syntax_diagnostic(e: UnexpectedInput, text: str, path: str, vocab: Vocabular
         span = Span(path, line, e.column, line, e.column + 1)
         if char == '"':
             return error("E108", 'unterminated quoted name: the closing `"` is missing on this line', span)
+        if char.isdigit() and not char.isascii():  # `١٢`, `１`, `²`: Python's float() would take some
+            name = unicodedata.name(char, "a non-ASCII digit").lower()
+            return error("E109", f"numbers are written with the digits 0-9; `{char}` is {name}", span)
         shown = repr(char) if not char.isprintable() or char.isspace() else f"`{char}`"
         return error("E101", f"unexpected character {shown}", span)
 

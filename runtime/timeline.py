@@ -149,8 +149,12 @@ class Dynamics:
         return np.clip(self.drive_v0 + self.drive_slope * (t[:, None] - self.drive_t0), 0.0, 1.0)
 
     def next_urge(self) -> Event | None:
-        """The select a drive fires when it reaches 1, at the exact time it does."""
-        rising = self.drive_slope > 0.0
+        """The select a drive fires when it reaches 1, at the exact time it does.
+
+        Only a drive below 1 can reach it: one held at 1 (its urge does not sate
+        it) has fired already, and firing again at the same instant would never end.
+        """
+        rising = (self.drive_slope > 0.0) & (self.drive_v0 < 1.0)
         if not rising.any():
             return None
         when = np.where(rising, self.drive_t0 + (1.0 - self.drive_v0) / np.where(rising, self.drive_slope, 1.0), np.inf)

@@ -17,6 +17,7 @@ from animotion.dsl import ast
 from animotion.runtime import noise as noise_mod
 from animotion.runtime.ops import OP_INDEX, OPS, PERIODIC
 from animotion.runtime.plan import BUILTIN_INPUTS
+from animotion.runtime.bounds import is_seed
 from animotion.runtime.trigger import TriggerEvents
 
 from ..model import Model
@@ -103,7 +104,7 @@ class Evaluator:
     def table(self, name: str) -> np.ndarray:
         if name not in self._tables:
             decl = self.model.noises[name]
-            seed = int(decl.seed.value) if decl.seed is not None else list(self.model.noises).index(name) + 1
+            seed = int(decl.seed.value) if decl.seed is not None and is_seed(decl.seed.value) else list(self.model.noises).index(name) + 1
             self._tables[name] = noise_mod.gradients(0, seed)
         return self._tables[name]
 
@@ -147,10 +148,14 @@ class Evaluator:
         events = self._triggers.get(trig)
         if events is None:
             opts = {o.key: float(o.value.value) for o in trig.options}
-            events = TriggerEvents(opts.get("rate", 1.0), opts.get("gap", 0.0), opts.get("length", 1.0), 0,
-                                   int(opts.get("seed", 1)))
+            seed = opts.get("seed", 1.0)
+            try:  # options outside their bounds are errors already: evaluate the shape held at its start
+                events = TriggerEvents(opts.get("rate", 1.0), opts.get("gap", 0.0), opts.get("length", 1.0), 0,
+                                       int(seed) if is_seed(seed) else 1)
+            except ValueError:
+                events = None
             self._triggers[trig] = events
-        return self(trig.shape, events.phase(t), depth + 1)
+        return self(trig.shape, events.phase(t) if events is not None else np.zeros_like(t), depth + 1)
 
 
 def trigger_options(trig: ast.Trigger) -> dict[str, float]:

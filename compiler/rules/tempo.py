@@ -8,6 +8,7 @@ Below 0.1 a cycle lasts over ten seconds and the action looks stuck.
 from __future__ import annotations
 
 from animotion.diagnostics import warning
+from animotion.runtime.bounds import TEMPO  # outside it the tempo is an error, not a warning
 
 from ..lint import rule
 from ._support import defined_in_main
@@ -27,12 +28,12 @@ def _why(tempo: float) -> str:
 def extreme_tempo(model, ctx):
     for action in model.actions.values():
         t = action.tempo
-        if t is not None and defined_in_main(model, action) and t.value > 0 and not SLOW <= t.value <= FAST:
+        if t is not None and defined_in_main(model, action) and TEMPO.contains(t.value) and not SLOW <= t.value <= FAST:
             yield warning("W409", f"tempo {t.value:g} on `{action.name.text}`: {_why(t.value)}", t.span)
     for scene in model.scenes.values():
         if not defined_in_main(model, scene):
             continue
         for ev in scene.events:
-            if ev.kind == "tempo" and ev.args and ev.args[0].value > 0 and not SLOW <= ev.args[0].value <= FAST:
+            if ev.kind == "tempo" and ev.args and TEMPO.contains(ev.args[0].value) and not SLOW <= ev.args[0].value <= FAST:
                 v = ev.args[0].value
                 yield warning("W409", f"tempo {v:g} for `{ev.target.text}`: {_why(v)}", ev.args[0].span)
