@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 # ---------------------------------------------------------------- the numbers
 MIN_DURATION = 1e-3  # s: rise, fall, follow, a trigger's length (one 1 kHz frame)
 MAX_DURATION = 1e6  # s (11.6 days): any duration, gap or scene time
@@ -37,6 +39,8 @@ MAX_CODE = 1_000_000  # instructions of all programs together (and constants)
 MAX_EVENTS = 1_000_000  # scene events
 MAX_PLAN_BYTES = 256 * 2**20  # a plan file, and all its arrays uncompressed
 MAX_PLAN_MEMBERS = 100  # arrays in a plan file
+MAX_NAME_CHARS = 10_000  # one name or source text in a plan
+MAX_TRIGGER_NESTING = 32  # triggers inside trigger shapes inside …: the runtime recurses this deep
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +57,13 @@ class Bound:
         if not math.isfinite(x) or x > self.hi:
             return False
         return x > self.lo if self.open_lo else x >= self.lo
+
+    def holds(self, x) -> np.ndarray:
+        """`contains`, elementwise over an array."""
+        x = np.asarray(x, dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            above = x > self.lo if self.open_lo else x >= self.lo
+            return np.isfinite(x) & above & (x <= self.hi)
 
     def describe(self) -> str:
         unit = f" {self.unit}" if self.unit else ""

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import io
 import json
-import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from animotion.diagnostics import PlanError
 from animotion.files import atomic_path
 
 from .ops import OP_INDEX, OPS
+from .plan_check import build_plan, read_archive
 
 PLAN_FORMAT = 2  # 2: drives
 
@@ -182,23 +182,13 @@ class Plan:
 
     @staticmethod
     def load(path: str | Path) -> "Plan":
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                if "__meta__" not in z.files:
-                    raise PlanError(f"{path}: not an animotion plan")
-                meta = json.loads(bytes(z["__meta__"]).decode("utf-8"))
-                arrays = {k: z[k] for k in z.files if k != "__meta__"}
-        except PlanError:
-            raise
-        except (OSError, ValueError, zipfile.BadZipFile, json.JSONDecodeError, UnicodeDecodeError, EOFError) as e:
-            raise PlanError(f"{path}: not a readable animotion plan ({e})") from None
+        """Read and check a plan file: PlanError for anything a valid plan cannot hold
+        (runtime/plan_check.py), so a loaded plan is safe to run."""
+        meta, arrays = read_archive(path)
         version = meta.pop("format", None)
         if version != PLAN_FORMAT:
             raise PlanError(f"{path}: plan format {version}, this animotion reads format {PLAN_FORMAT}; recompile it")
-        known = {f.name for f in fields(Plan)}
-        plan = Plan(**{k: v for k, v in {**meta, **arrays}.items() if k in known})
-        plan._remap_ops()
-        return plan
+        return build_plan(meta, arrays, path)
 
     def _remap_ops(self) -> None:
         """Map the opcodes of the file's op table onto this build's."""

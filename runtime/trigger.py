@@ -31,7 +31,8 @@ class TriggerEvents:
         if not (TRIGGER_RATE.contains(self.rate) and GAP.contains(self.gap) and DURATION.contains(self.length)):
             raise ValueError(f"trigger rate {rate} /s, gap {gap} s, length {length} s: outside the bounds of runtime/bounds.py")
         self._key = rng.key(0x74726967, run_seed, trig_seed)
-        self._starts = np.zeros(0)
+        self._buf = np.zeros(_BLOCK)  # starts, in a buffer that doubles as it fills
+        self._n = 0
         self._next_block = 0
         self._last = -(self.length + self.gap)  # "previous event" ending before t = 0 minus gap
         self.cycle: float | None = None  # seconds of local time after which the events repeat, once known
@@ -39,18 +40,25 @@ class TriggerEvents:
     def _extend(self, until: float) -> None:
         """Starts known past `until`, or the whole cycle. Each step is ≥ length ≥ MIN_DURATION,
         so this makes at most TRIGGER_PERIOD / (MIN_DURATION · _BLOCK) + 1 blocks."""
-        while self.cycle is None and (len(self._starts) == 0 or self._starts[-1] <= until):
+        while self.cycle is None and (self._n == 0 or self._last <= until):
             u = rng.uniform(self._key, self._next_block * _BLOCK, _BLOCK)
             waits = -np.log1p(-u) / self.rate  # Exp(rate)
             steps = waits + (self.length + self.gap)
             starts = self._last + np.cumsum(steps)
             self._last = starts[-1]
             self._next_block += 1
-            self._starts = np.concatenate([self._starts, starts])
+            if self._n + _BLOCK > len(self._buf):
+                self._buf = np.concatenate([self._buf[: self._n], np.zeros(self._n + _BLOCK)])
+            self._buf[self._n : self._n + _BLOCK] = starts
+            self._n += _BLOCK
             if self._last >= TRIGGER_PERIOD:
                 n = int(np.searchsorted(self._starts, TRIGGER_PERIOD, side="left"))  # the first start past it
-                self._starts = self._starts[: n + 1]
-                self.cycle = float(self._starts[n]) + self.length + self.gap
+                self._n = n + 1
+                self.cycle = float(self._buf[n]) + self.length + self.gap
+
+    @property
+    def _starts(self) -> np.ndarray:
+        return self._buf[: self._n]
 
     def _wrap(self, t: np.ndarray) -> np.ndarray:
         """Local times (finite, ≥ 0) folded into the first cycle."""
