@@ -16,6 +16,7 @@ import numpy as np
 
 from animotion.diagnostics import CommandError
 
+from . import bounds
 from . import commands as C
 from .compositor import Compositor, Frames
 from .plan import EV_FILTER, EV_RELEASE, EV_REST, EV_SELECT, EV_SET, EV_TEMPO, Plan
@@ -173,6 +174,10 @@ class Runtime:
 
     def _resolve(self, cmd: C.Command, t: float) -> list[Event]:
         plan = self.plan
+        for name in ("level", "value", "x", "y", "forward", "turn"):  # live numbers meet the plan's bounds too
+            v = getattr(cmd, name, None)
+            if isinstance(v, (int, float)) and not isinstance(cmd, C.Tempo) and not bounds.VALUE.contains(v):
+                raise CommandError(f"{type(cmd).__name__.lower()} {name} must be a finite number, not {v}")
         if isinstance(cmd, C.Select):
             return [Event(t, EV_SELECT, _lookup(plan, "behaviour", cmd.behaviour), float(cmd.level))]
         if isinstance(cmd, C.Release):
@@ -188,8 +193,8 @@ class Runtime:
                 Event(t, EV_SET, plan.index("input", "drive.turn"), float(tr)),
             ]
         if isinstance(cmd, C.Tempo):
-            if not cmd.value > 0:
-                raise CommandError(f"tempo must be positive, not {cmd.value}")
+            if not bounds.TEMPO.contains(cmd.value):
+                raise CommandError(f"tempo must be {bounds.TEMPO.describe()}, not {cmd.value}")
             return [Event(t, EV_TEMPO, _lookup(plan, "action", cmd.action), float(cmd.value))]
         if isinstance(cmd, C.Rest):
             return [Event(t, EV_REST)]

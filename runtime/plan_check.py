@@ -47,11 +47,12 @@ def read_archive(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
                 raise PlanError(f"{path}: {len(infos)} members, more than a plan has")
             budget = bounds.MAX_PLAN_BYTES
             for info in infos:
-                if not info.filename.endswith(".npy") or info.file_size > budget:
+                if not info.filename.endswith(".npy"):
                     raise PlanError(f"{path}: not an animotion plan (member {info.filename[:40]!r})")
-                with zf.open(info) as f:
-                    data = f.read(budget + 1)  # bounded whatever the header says
-                if len(data) > budget:
+                if info.file_size <= budget:
+                    with zf.open(info) as f:
+                        data = f.read(budget + 1)  # bounded whatever the header says
+                if info.file_size > budget or len(data) > budget:
                     raise PlanError(f"{path}: expands to more than {bounds.MAX_PLAN_BYTES} bytes")
                 budget -= len(data)
                 arrays[info.filename[:-4]] = _npy(data, info.filename)

@@ -83,3 +83,13 @@ ROBOT = "robot r {\n    dof NECK absolute rest 0.6\n    dof WHEEL relative\n}\n"
 @pytest.fixture
 def paper_text() -> str:
     return PAPER
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Print what the fuzz tests counted (tests/fuzzreport.py), even in a `-q` run."""
+    from fuzzreport import lines
+
+    if lines():
+        terminalreporter.section("fuzz counts")
+        for line in lines():
+            terminalreporter.write_line(line)
