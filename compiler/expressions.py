@@ -63,6 +63,7 @@ class TriggerSite:
     gap: float = 0.0
     length: float = 1.0
     seed: int = 0
+    depth: int = 1  # 1 + how deep the triggers inside its shape nest
 
 
 @dataclass
@@ -376,8 +377,26 @@ class ExprCompiler:
             shape = self._lower(e.shape)
             if shape is None:
                 return None
+            site.depth = 1 + self._trigger_depth(shape)
+            if site.depth > bounds.MAX_TRIGGER_NESTING:
+                self.bag.error("E324", f"triggers nest more than {bounds.MAX_TRIGGER_NESTING} deep here", e.span)
+                return None
             site.shape, site.shape_text = shape, render(e.shape)
         return self._node("trigger", site.ordinal - 1, (self.time,))
+
+    def _trigger_depth(self, node: Node) -> int:
+        """How deep the triggers used by `node` nest (0: none)."""
+        by_ordinal = {s.ordinal - 1: s for s in self.sites.values()}
+        depth, seen, stack = 0, set(), [node]
+        while stack:
+            n = stack.pop()
+            if id(n) in seen:
+                continue
+            seen.add(id(n))
+            if n.op == "trigger":
+                depth = max(depth, by_ordinal[n.imm].depth)
+            stack.extend(n.args)
+        return depth
 
     def _trigger_options(self, e: ast.Trigger, site: TriggerSite) -> bool:
         seen: dict[str, ast.TriggerOption] = {}

@@ -24,7 +24,7 @@ import numpy as np
 from animotion.diagnostics import PlanError
 
 from . import bounds
-from .ops import OPS
+from .ops import OP_INDEX, OPS
 
 _ARCHIVE_ERRORS = (OSError, EOFError, ValueError, KeyError, NotImplementedError, RuntimeError, struct.error,
                    zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error)
@@ -159,6 +159,9 @@ def build_plan(meta: dict, arrays: dict[str, np.ndarray], path) -> "Plan":  # no
     if code.shape[1:] != (5,) or len(code) > bounds.MAX_CODE:
         c.fail("`code` is not a table of at most MAX_CODE instructions of 5 integers")
     c.index("code", code[:, 0], 0, len(plan.op_names))  # opcodes of the file's own op table
+    unknown = [n for n in plan.op_names if n not in OP_INDEX]
+    if unknown:
+        c.fail(f"it uses operation {unknown[0]!r}, unknown to this animotion")
     plan._remap_ops()
     check_plan(plan, path)
     return plan

@@ -23,4 +23,5 @@ def counter(name: str, *keys: str) -> dict[str, int]:
 
 
 def lines() -> list[str]:
-    return [f"{name}: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in counts.items()) for name, counts in REPORTS]
+    return [f"{name}: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in counts.items())
+            for name, counts in REPORTS if any(counts.values())]  # a tally of tests that did not run stays quiet

@@ -248,3 +248,18 @@ def test_every_library_program_compiles_to_a_plan_that_loads(tmp_path):
     for act in sorted(p.name for p in files("animotion.library").iterdir() if p.name.endswith(".act")):
         build(act).plan.save(tmp_path / "x.plan")
         Plan.load(tmp_path / "x.plan")  # the compiler's bounds and the loader's agree
+
+
+def _nested_triggers(n: int) -> str:
+    shape = "rcos"
+    for _ in range(n):
+        shape = f"trigger({shape}, rate 1 /s, length 1 s)"
+    return ROBOT + f"function F = {shape}\naction A {{ (NECK, 0.2, 0.8, F) }}\n" + USE
+
+
+def test_triggers_nest_as_deep_as_the_loader_allows_and_no_deeper(tmp_path):
+    deepest = compile_source(_nested_triggers(bounds.MAX_TRIGGER_NESTING), "p.act")
+    deepest.plan.save(tmp_path / "x.plan")
+    Plan.load(tmp_path / "x.plan")
+    (d,) = [d for d in compile_source(_nested_triggers(bounds.MAX_TRIGGER_NESTING + 1), "p.act").diagnostics if d.is_error]
+    assert (d.code, d.span.line, d.span.col) == ("E324", 4, 14)
