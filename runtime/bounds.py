@@ -24,6 +24,7 @@ MAX_DURATION = 1e6  # s (11.6 days): any duration, gap or scene time
 MAX_RATE = 1e3  # /s: a trigger's rate, a drive's rate or decay
 MAX_TRIGGER_EVENTS_PER_SECOND = 1.0 / MIN_DURATION  # what rate ≤ MAX_RATE and length ≥ MIN_DURATION allow
 TRIGGER_PERIOD = 3600.0  # s of local time after which a trigger's events repeat (runtime/trigger.py)
+DRIVE_REARM = 0.05  # a drive that fired fires again only once its level has fallen below 1 − this
 MIN_TEMPO, MAX_TEMPO = 1e-3, 1e3  # an action's tempo and a scene's tempo factor
 MAX_LEVEL = 1e3  # weights, inhibition strengths, selection and urge levels
 MAX_VALUE = 1e6  # input values and defaults, constants of expressions

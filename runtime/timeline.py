@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bounds import DRIVE_REARM
 from .plan import EV_FILTER, EV_RELEASE, EV_REST, EV_SELECT, EV_SET, EV_TEMPO, Plan
 from .transitions import Channels
 
@@ -38,7 +39,7 @@ class Dynamics:
     """State of behaviours, inputs, tempo phases and filter blend after some command."""
 
     __slots__ = ("plan", "act", "presence", "inp", "phase_err", "tempo", "cycles", "filt", "warp", "blend",
-                 "drive_t0", "drive_v0", "drive_slope")
+                 "drive_t0", "drive_v0", "drive_slope", "drive_armed")
 
     def __init__(self, plan: Plan, *, tempo_warp: float = DEFAULT_TEMPO_WARP, filter_blend: float = DEFAULT_FILTER_BLEND, initial_filter: int = -1):
         self.plan = plan
@@ -63,6 +64,7 @@ class Dynamics:
         self.drive_t0 = np.zeros(K)
         self.drive_v0 = plan.drive_initial.astype(np.float64).copy()
         self.drive_slope = np.zeros(K)
+        self.drive_armed = np.ones(K, dtype=bool)  # may fire when it reaches 1 (see next_urge)
         self._drive_slopes()
 
     def copy(self) -> "Dynamics":
@@ -72,6 +74,7 @@ class Dynamics:
         d.phase_err, d.filt = self.phase_err.copy(), self.filt.copy()
         d.tempo, d.cycles = self.tempo.copy(), self.cycles.copy()
         d.drive_t0, d.drive_v0, d.drive_slope = self.drive_t0.copy(), self.drive_v0.copy(), self.drive_slope.copy()
+        d.drive_armed = self.drive_armed.copy()
         return d
 
     # ------------------------------------------------------------ commands
@@ -91,6 +94,10 @@ class Dynamics:
         if len(self.drive_v0):
             self.drive_v0 = self.drives(np.array([t]))[0]
             self.drive_t0[:] = t
+            # levels are linear between events, so their lowest since the last firing is at an event
+            self.drive_armed |= self.drive_v0 < 1.0 - DRIVE_REARM
+            if ev.derived:
+                self.drive_armed[int(ev.b)] = False
         self._apply(ev)
         self._drive_slopes()
 
@@ -151,10 +158,13 @@ class Dynamics:
     def next_urge(self) -> Event | None:
         """The select a drive fires when it reaches 1, at the exact time it does.
 
-        Only a drive below 1 can reach it: one held at 1 (its urge does not sate
-        it) has fired already, and firing again at the same instant would never end.
+        A drive that fired fires again only after its level has fallen below
+        1 − DRIVE_REARM: one held at 1 (its urge does not sate it) would otherwise
+        fire forever at one instant, and two drives taking turns in one group could
+        fire ever faster. So a drive fires at most once per DRIVE_REARM / MAX_RATE
+        seconds: the timeline's loop over events is bounded by construction.
         """
-        rising = (self.drive_slope > 0.0) & (self.drive_v0 < 1.0)
+        rising = (self.drive_slope > 0.0) & self.drive_armed
         if not rising.any():
             return None
         when = np.where(rising, self.drive_t0 + (1.0 - self.drive_v0) / np.where(rising, self.drive_slope, 1.0), np.inf)

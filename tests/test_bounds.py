@@ -263,3 +263,23 @@ def test_triggers_nest_as_deep_as_the_loader_allows_and_no_deeper(tmp_path):
     Plan.load(tmp_path / "x.plan")
     (d,) = [d for d in compile_source(_nested_triggers(bounds.MAX_TRIGGER_NESTING + 1), "p.act").diagnostics if d.is_error]
     assert (d.code, d.span.line, d.span.col) == ("E324", 4, 14)
+
+
+def test_two_drives_taking_turns_in_a_group_fire_a_bounded_number_of_times():
+    # D1's urge X lowers Z and D2's urge Z lowers X: each firing un-sates the other drive, which had
+    # fallen only a little, so the turns came ever faster (a Zeno sequence piling up at t = 1.5 s, as
+    # many events as float precision allows). A drive fires again only after falling below 1 − DRIVE_REARM,
+    # so the same drive's firings are at least DRIVE_REARM / rate apart.
+    from animotion.runtime.engine import Runtime
+
+    plan = compile_source(ROBOT + "action A { (NECK, 0.2, 0.8, rsin) }\nbehaviour X group g { [A, 1] }\n"
+                          "behaviour Z group g { [A, 1] }\nbehaviour W { [A, 1] }\n"
+                          "drive D1 rate 1 /s decay 0.5 /s urge X\ndrive D2 rate 1 /s decay 0.5 /s urge Z start 0.5\n",
+                          "p.act").plan
+    rt = Runtime(plan, rate=10, behaviour="W")
+    rt.render_frames(100)
+    fired = [e for e in rt.timeline.events if e.derived]
+    assert 2 <= len(fired) <= 2 * (10 * 1.0 / bounds.DRIVE_REARM + 1)
+    for k in (0, 1):
+        times = [e.time for e in fired if int(e.b) == k]
+        assert np.diff(times).min(initial=np.inf) >= bounds.DRIVE_REARM / 1.0 - 1e-9, times
