@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Callable, Iterable, Mapping
 
+import numpy as np
+
 from animotion.diagnostics import Diagnostic, Span, warning
 
 from .model import Model
@@ -93,7 +95,8 @@ def run_rules(model: Model, ctx: LintContext) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for code, r in sorted(discover().items()):
         try:
-            found = list(r.check(model, ctx))
+            with np.errstate(all="ignore"):  # rules evaluate the program's own arithmetic; overflow is its business
+                found = list(r.check(model, ctx))
         except Exception as e:  # a broken rule must not take the lint down
             out.append(warning("W400", f"lint rule {code} ({r.name}) failed: {type(e).__name__}: {e}", Span.point(ctx.main_path)))
             continue

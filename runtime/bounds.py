@@ -22,6 +22,7 @@ import numpy as np
 MIN_DURATION = 1e-3  # s: rise, fall, follow, a trigger's length (one 1 kHz frame)
 MAX_DURATION = 1e6  # s (11.6 days): any duration, gap or scene time
 MAX_RATE = 1e3  # /s: a trigger's rate, a drive's rate or decay
+MIN_RATE = 1.0 / MAX_DURATION  # /s: a trigger's or a drive's rate (slower is "never")
 MAX_TRIGGER_EVENTS_PER_SECOND = 1.0 / MIN_DURATION  # what rate ≤ MAX_RATE and length ≥ MIN_DURATION allow
 TRIGGER_PERIOD = 3600.0  # s of local time after which a trigger's events repeat (runtime/trigger.py)
 DRIVE_REARM = 0.05  # a drive that fired fires again only once its level has fallen below 1 − this
@@ -75,8 +76,8 @@ class Bound:
 DURATION = Bound(MIN_DURATION, MAX_DURATION, "s")  # rise, fall, follow, trigger length
 GAP = Bound(0.0, MAX_DURATION, "s")  # a trigger's gap
 TIME = Bound(0.0, MAX_DURATION, "s")  # a scene event's time
-TRIGGER_RATE = Bound(0.0, MAX_RATE, "/s", open_lo=True)
-DRIVE_RATE = Bound(0.0, MAX_RATE, "/s", open_lo=True)
+TRIGGER_RATE = Bound(MIN_RATE, MAX_RATE, "/s")
+DRIVE_RATE = Bound(MIN_RATE, MAX_RATE, "/s")
 DRIVE_DECAY = Bound(0.0, MAX_RATE, "/s")
 TEMPO = Bound(MIN_TEMPO, MAX_TEMPO)
 LEVEL = Bound(0.0, MAX_LEVEL)  # weight, inhibition strength, selection level

@@ -158,6 +158,7 @@ def test_the_numbered_program_compiles_as_it_stands():
 def test_any_number_anywhere_is_an_error_or_a_plan_that_loads_and_renders(text):
     result = compile_source(text, "n.act")
     assert_sane(result.diagnostics, result.sources)
+    assert not [d for d in result.diagnostics if d.code == "W400"]  # no lint rule broke on the number
     if result.plan is None:
         assert result.has_errors
         return False
