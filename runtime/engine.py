@@ -174,10 +174,6 @@ class Runtime:
 
     def _resolve(self, cmd: C.Command, t: float) -> list[Event]:
         plan = self.plan
-        for name in ("level", "value", "x", "y", "forward", "turn"):  # live numbers meet the plan's bounds too
-            v = getattr(cmd, name, None)
-            if isinstance(v, (int, float)) and not isinstance(cmd, C.Tempo) and not bounds.VALUE.contains(v):
-                raise CommandError(f"{type(cmd).__name__.lower()} {name} must be a finite number, not {v}")
         if isinstance(cmd, C.Select):
             return [Event(t, EV_SELECT, _lookup(plan, "behaviour", cmd.behaviour), float(cmd.level))]
         if isinstance(cmd, C.Release):
@@ -193,7 +189,9 @@ class Runtime:
                 Event(t, EV_SET, plan.index("input", "drive.turn"), float(tr)),
             ]
         if isinstance(cmd, C.Tempo):
-            if not bounds.TEMPO.contains(cmd.value):
+            if not cmd.value > 0:
+                raise CommandError(f"tempo must be positive, not {cmd.value}")
+            if not bounds.TEMPO.contains(cmd.value):  # the plan's bound: phases stay computable
                 raise CommandError(f"tempo must be {bounds.TEMPO.describe()}, not {cmd.value}")
             return [Event(t, EV_TEMPO, _lookup(plan, "action", cmd.action), float(cmd.value))]
         if isinstance(cmd, C.Rest):

@@ -283,3 +283,17 @@ def test_two_drives_taking_turns_in_a_group_fire_a_bounded_number_of_times():
     for k in (0, 1):
         times = [e.time for e in fired if int(e.b) == k]
         assert np.diff(times).min(initial=np.inf) >= bounds.DRIVE_REARM / 1.0 - 1e-9, times
+
+
+@pytest.mark.parametrize("value", [1e9, np.inf, np.nan, 0.0])
+def test_a_live_tempo_meets_the_same_bound(value):
+    # other live values (gaze, inputs, levels) may be anything: the motor layer clamps them and replaces NaN
+    from animotion.diagnostics import CommandError
+    from animotion.runtime import commands as C
+    from animotion.runtime.engine import Runtime
+
+    rt = Runtime(compile_source(ROBOT + "action A { (NECK, 0.2, 0.8, rsin) }\n" + USE, "p.act").plan, rate=10, scene="s")
+    rt.step()
+    with pytest.raises(CommandError, match="tempo must be"):
+        rt.command(C.Tempo("A", value))
+    assert np.isfinite(rt.step()).all()
