@@ -7,7 +7,6 @@ the results for `lower.py`.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from animotion.diagnostics import DiagnosticBag, Related, Span
@@ -176,10 +175,8 @@ class Checker:
             self.number(drv.rate, bounds.DRIVE_RATE, "a drive's rate", ("E305", "a drive's rate must be greater than 0"))
         if drv.decay is not None:
             self.number(drv.decay, bounds.DRIVE_DECAY, "a drive's decay", ("E302", "a drive's decay must not be negative"))
-        if drv.start is not None and math.isfinite(drv.start.value) and not bounds.UNIT.contains(drv.start.value):
+        if drv.start is not None and self.number(drv.start, bounds.VALUE, "a drive's start") and not bounds.UNIT.contains(drv.start.value):
             self.bag.error("E321", "a drive starts between 0 and 1", drv.start.span)
-        elif drv.start is not None:
-            self.number(drv.start, bounds.UNIT, "a drive's start")
         if drv.level is not None:
             self.number(drv.level, bounds.URGE_LEVEL, "an urge's level",
                         ("E322", "an urge's level must be greater than 0 (0 would select nothing)"))
@@ -190,9 +187,8 @@ class Checker:
         last: ast.Event | None = None
         for ev in scene.events:
             t = ev.time
-            if not self.number(t, bounds.TIME, "a scene time", ("E313", "a scene time must not be negative")):
-                pass
-            elif last is not None and t.value < last.time.value:
+            timed = self.number(t, bounds.TIME, "a scene time", ("E313", "a scene time must not be negative"))
+            if timed and last is not None and t.value < last.time.value:
                 self.bag.error("E307", f"scene times must not decrease: {_fmt(t.value)} s comes after {_fmt(last.time.value)} s",
                                t.span, Related(last.time.span, "the earlier event"))
             last = ev
