@@ -60,7 +60,7 @@ HANG = ROBOT + "function F = trigger(rcos, rate 1e9 /s, length 1e-9 s)\naction A
 
 
 @pytest.mark.parametrize("command", [["lint"], ["render", "--scene", "s", "--duration", "1", "--rate", "30", "-o", "o.csv"],
-                                     ["run", "--scene", "s", "--duration", "1"]])
+                                     ["run", "--scene", "s", "--duration", "1"], ["preview", "--port", "0"]])
 def test_a_trigger_too_fast_is_refused_by_every_command(tmp_path, command):
     name = write(tmp_path, HANG)
     proc = cli(command[0], name, *command[1:], cwd=tmp_path)
