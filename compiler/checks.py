@@ -56,6 +56,7 @@ class Checker:
         self.dof_index = {name: d for d, name in enumerate(model.dofs)}
 
     def run(self) -> Checked:
+        self.sizes()
         for dof in self.m.dofs.values():
             self.dof(dof)
         for decl in self.m.inputs.values():
@@ -86,6 +87,18 @@ class Checker:
         return self.out
 
     # ------------------------------------------------------------ helpers
+    def sizes(self) -> None:
+        """The plan's table sizes (Plan.load refuses larger ones), at the first declaration past them."""
+        m = self.m
+        for what, table in (("DOFs", m.dofs), ("inputs", m.inputs), ("noise tables", m.noises), ("actions", m.actions),
+                            ("behaviours", m.behaviours), ("drives", m.drives), ("filters", m.filters), ("scenes", m.scenes)):
+            if len(table) > bounds.MAX_NAMES:
+                decl = list(table.values())[bounds.MAX_NAMES]
+                self.bag.error("E324", f"more than {bounds.MAX_NAMES} {what}", decl.name.span)
+        events = [ev for scene in m.scenes.values() for ev in scene.events]
+        if len(events) > bounds.MAX_EVENTS:
+            self.bag.error("E324", f"more than {bounds.MAX_EVENTS} scene events", events[bounds.MAX_EVENTS].span)
+
     def number(self, n, bound: bounds.Bound, what: str, low: tuple[str, str] | None = None) -> bool:
         return check_number(self.bag, n, bound, what, low)
 

@@ -28,7 +28,7 @@ TRIGGER_PERIOD = 3600.0  # s of local time after which a trigger's events repeat
 DRIVE_REARM = 0.05  # a drive that fired fires again only once its level has fallen below 1 − this
 MIN_TEMPO, MAX_TEMPO = 1e-3, 1e3  # an action's tempo and a scene's tempo factor
 MAX_LEVEL = 1e3  # weights, inhibition strengths, selection and urge levels
-MAX_VALUE = 1e6  # input values and defaults, constants of expressions
+MAX_VALUE = 1e6  # input values and defaults, look / drive / set values, rest and range numbers
 MAX_GAIN = 100.0  # |filter gain|: 40 dB, far past what any motion needs
 MAX_SEED = 2**63 - 1  # seeds are whole numbers 0 ≤ seed ≤ MAX_SEED (an int64)
 

@@ -297,3 +297,9 @@ def test_a_live_tempo_meets_the_same_bound(value):
     with pytest.raises(CommandError, match="tempo must be"):
         rt.command(C.Tempo("A", value))
     assert np.isfinite(rt.step()).all()
+
+
+def test_too_many_actions_is_a_located_error_not_a_plan_the_loader_refuses():
+    many = "".join(f"action A{i} {{ }}\n" for i in range(bounds.MAX_NAMES + 1))
+    errors = [d for d in compile_source(ROBOT + many, "p.act").diagnostics if d.is_error]
+    assert [(d.code, d.span.line, d.message) for d in errors] == [("E324", 4 + bounds.MAX_NAMES, "more than 10000 actions")]
