@@ -17,6 +17,7 @@ import numpy as np
 
 from animotion.diagnostics import CommandError
 
+from . import bounds
 from . import commands as C
 from .compositor import Compositor, Frames
 from .plan import EV_FILTER, EV_RELEASE, EV_REST, EV_SELECT, EV_SET, EV_TEMPO, Plan
@@ -306,6 +307,8 @@ class Runtime:
         if isinstance(cmd, C.Tempo):
             if not cmd.value > 0:
                 raise CommandError(f"tempo must be positive, not {cmd.value}")
+            if not bounds.TEMPO.contains(cmd.value):  # the plan's bound: phases stay computable
+                raise CommandError(f"tempo must be {bounds.TEMPO.describe()}, not {cmd.value}")
             return [Event(t, EV_TEMPO, _lookup(plan, "action", cmd.action), float(cmd.value))]
         if isinstance(cmd, C.Rest):
             return [Event(t, EV_REST)]
