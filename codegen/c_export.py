@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from animotion.files import atomic_path
+from animotion.runtime.inhibition import Inhibitions
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.timeline import DEFAULT_TEMPO_WARP
@@ -131,7 +132,9 @@ def _compositor(plan: Plan) -> str:
     bs, acts = np.nonzero(plan.behaviour_weights)
     order = np.lexsort((bs, acts))  # by action, then behaviour: each w[a] sums in behaviour order, as act @ W
     bs, acts = bs[order], acts[order]
-    inh_from, inh_to = np.nonzero(plan.inhibit)
+    inh = Inhibitions.of(plan)
+    inh_from, inh_to = inh.source, inh.target
+    lead = np.where(inh.rival, np.cumsum(inh.rival) - 1, -1)  # each rival inhibition's lead channel
     starts, dof, low, high, func = [0], [], [], [], []
     for a in range(plan.n_actions):
         for d in np.flatnonzero(plan.action_mask[a]):
@@ -145,12 +148,14 @@ def _compositor(plan: Plan) -> str:
     return "\n".join([
         f"#define ANIM_NW {len(bs)}",
         f"#define ANIM_NINH {len(inh_from)}",
+        f"#define ANIM_NRIV {int(inh.rival.sum())}",
         _array("uint8_t", "anim_w_behaviour", bs),
         _array("uint8_t", "anim_w_action", acts),
         _array("float", "anim_w", plan.behaviour_weights[bs, acts], c_float),
         _array("uint8_t", "anim_inh_from", inh_from),
         _array("uint8_t", "anim_inh_to", inh_to),
-        _array("float", "anim_inh_k", plan.inhibit[inh_from, inh_to], c_float),
+        _array("float", "anim_inh_k", inh.strength, c_float),
+        _array("int8_t", "anim_inh_lead", lead),
         _array("uint16_t", "anim_map_start", starts),
         _array("uint8_t", "anim_map_dof", dof),
         _array("uint16_t", "anim_map_low", low),
@@ -266,7 +271,8 @@ def state_bytes(plan: Plan, *, tempo: bool = True) -> int:
     B, I, K, G, N, A = (plan.n_behaviours, len(plan.input_names), len(plan.noise_names), len(plan.trig_rate),
                         len(plan.drive_names), plan.n_actions)
     channel = 5 * 4
-    return 4 + 2 * B * channel + I * channel + K * (8 + 10) + G * (8 + 4 + 4 * 4) + N * 3 * 4 + (A * (8 + channel) if tempo else 0)
+    R = int(Inhibitions.of(plan).rival.sum())  # competition's lead channels
+    return 4 + 2 * B * channel + R * channel + I * channel + K * (8 + 10) + G * (8 + 4 + 4 * 4) + N * 3 * 4 + (A * (8 + channel) if tempo else 0)
 
 
 def stack_bytes(plan: Plan) -> int:
@@ -283,6 +289,8 @@ def export_c(plan: Plan, *, tempo: bool = True) -> CLibrary:
         raise ValueError("the plan has no behaviours or no DOFs: nothing to export")
     if max(plan.n_behaviours, plan.n_actions, len(plan.input_names), len(plan.trig_rate), len(plan.noise_names)) > 127:
         raise ValueError("more than 127 behaviours, actions, inputs, triggers or noise tables: too big for the C target")
+    if int(Inhibitions.of(plan).rival.sum()) > 127:
+        raise ValueError("more than 127 inhibitions between rivals: too big for the C target")
     warnings = []
     if len(plan.filter_names):
         who = [plan.behaviour_names[b] for b in np.flatnonzero(plan.behaviour_filter >= 0)]

@@ -18,7 +18,8 @@ weighted action covers sits at rest.
 
 Behaviour activations become action weights through the behaviour weight
 matrix, after lateral inhibition: an inhibitor A with strength k multiplies B's
-activation (and presence) by 1 − smoothstep(k·a_A), a smooth (C¹) hold-down.
+activation (and presence) by 1 − lead·smoothstep(k·a_A), a smooth (C¹) hold-down;
+two behaviours that inhibit each other compete through the lead (inhibition.py).
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .inhibition import Inhibitions
 from .ops import _smoothstep
 from .plan import N_BANDS, Plan
 from .programs import Programs
@@ -65,7 +67,7 @@ class Compositor:
     def __init__(self, plan: Plan, programs: Programs):
         self.plan, self.programs = plan, programs
         self.actions = [_ActionTable(plan, programs, a) for a in range(plan.n_actions)]
-        self.inhibitions = [(int(a), int(b), float(plan.inhibit[a, b])) for a, b in zip(*np.nonzero(plan.inhibit))]
+        self.inhibitions = Inhibitions.of(plan)
         self.weights = plan.behaviour_weights
         # covers[b, j]: behaviour b weights some action that maps DOF j
         self.covers = ((plan.behaviour_weights > 0).astype(np.float64) @ plan.action_mask.astype(np.float64) > 0).astype(np.float64)
@@ -80,17 +82,10 @@ class Compositor:
         self.nonfinite = 0  # targets replaced because an expression overflowed (reported by run)
         self.any_inputs = any(programs.uses_inputs)  # else skip evaluating input channels
 
-    def inhibition(self, act: np.ndarray) -> np.ndarray | None:
-        """Per behaviour, the factor its inhibitors hold it down by ([N, B]), or None."""
-        if not self.inhibitions:
-            return None
-        factor = np.ones_like(act)
-        for a, b, k in self.inhibitions:
-            factor[:, b] *= 1.0 - _smoothstep(k * act[:, a])
-        return factor
-
-    def effective(self, act: np.ndarray) -> np.ndarray:
-        factor = self.inhibition(act)
+    def effective(self, dyn: Dynamics, t: np.ndarray) -> np.ndarray:
+        """Behaviour activations at times t after inhibition ([N, B])."""
+        act = dyn.activations(t)
+        factor = self.inhibitions.factor(act, dyn.leads(t))
         return act if factor is None else act * factor
 
     def frames(self, dyn: Dynamics, t: np.ndarray, filtering: bool) -> Frames:
@@ -106,11 +101,11 @@ class Compositor:
         N, D = len(t), len(self.rest)
         # Between commands most blocks see settled behaviours: weights are then
         # one row for the whole block, computed once.
-        steady = N > 1 and dyn.act.settled_by(t[0]) and dyn.presence.settled_by(t[0])
+        steady = N > 1 and dyn.act.settled_by(t[0]) and dyn.presence.settled_by(t[0]) and dyn.lead.settled_by(t[0])
         ts = t[:1] if steady else t
         act = dyn.activations(ts)
         presence = dyn.presences(ts)
-        factor = self.inhibition(act)
+        factor = self.inhibitions.factor(act, dyn.leads(ts))
         if factor is not None:
             act, presence = act * factor, presence * factor
         w = act @ self.weights  # [N or 1, A]

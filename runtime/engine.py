@@ -320,7 +320,7 @@ class Runtime:
     def activations(self) -> np.ndarray:
         """Effective behaviour activations at the last frame returned."""
         t = np.array([self.time])
-        return self.compositor.effective(self.timeline.state_at(self.time).activations(t))[0]
+        return self.compositor.effective(self.timeline.state_at(self.time), t)[0]
 
     def drives(self) -> dict[str, float]:
         """Each drive's level at the last frame returned."""

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bounds import DRIVE_REARM
+from .inhibition import Inhibitions
 from .plan import EV_FILTER, EV_RELEASE, EV_REST, EV_SELECT, EV_SET, EV_TEMPO, Plan
 from .transitions import Channels
 
@@ -38,7 +39,7 @@ class Event:
 class Dynamics:
     """State of behaviours, inputs, tempo phases and filter blend after some command."""
 
-    __slots__ = ("plan", "act", "presence", "inp", "phase_err", "tempo", "cycles", "filt", "warp", "blend",
+    __slots__ = ("plan", "inh", "lead", "act", "presence", "inp", "phase_err", "tempo", "cycles", "filt", "warp", "blend",
                  "drive_t0", "drive_v0", "drive_slope", "drive_armed")
 
     def __init__(self, plan: Plan, *, tempo_warp: float = DEFAULT_TEMPO_WARP, filter_blend: float = DEFAULT_FILTER_BLEND, initial_filter: int = -1):
@@ -49,6 +50,10 @@ class Dynamics:
         # presence: 0 → 1 as a behaviour comes in, eased like its activation; it
         # says how much the behaviour's DOFs leave their rest pose (see compositor)
         self.presence = Channels(np.zeros(B), plan.behaviour_rise)
+        # lead of each inhibition (runtime/inhibition.py): 1 for a one-way hold-down;
+        # rivals start even and the one selected last takes the lead
+        self.inh = Inhibitions.of(plan)
+        self.lead = Channels(np.where(self.inh.rival, 0.5, 1.0), np.ones(len(self.inh)))
         self.inp = Channels(plan.input_default, plan.input_follow)
         # Phase of action a = tempo[a]·T + cycles[a] + phase_err(T): locked to the
         # master clock except while tempo matching pulls an error back to 0.
@@ -69,7 +74,7 @@ class Dynamics:
 
     def copy(self) -> "Dynamics":
         d = Dynamics.__new__(Dynamics)
-        d.plan, d.warp, d.blend = self.plan, self.warp, self.blend
+        d.plan, d.warp, d.blend, d.inh, d.lead = self.plan, self.warp, self.blend, self.inh, self.lead.copy()
         d.act, d.presence, d.inp = self.act.copy(), self.presence.copy(), self.inp.copy()
         d.phase_err, d.filt = self.phase_err.copy(), self.filt.copy()
         d.tempo, d.cycles = self.tempo.copy(), self.cycles.copy()
@@ -109,6 +114,9 @@ class Dynamics:
                 others = np.flatnonzero((plan.behaviour_group == g) & (np.arange(plan.n_behaviours) != ev.target))
                 self._move_behaviours(t, others, np.zeros(len(others)))
             self._move_behaviours(t, np.array([ev.target]), np.array([max(ev.a, 0.0)]))
+            lead, won = self.inh.leads_on_select(ev.target)  # it takes the lead over its rivals
+            if len(lead):
+                self.lead.retarget(t, lead, won, plan.behaviour_rise[ev.target])
         elif ev.kind == EV_RELEASE:
             self._move_behaviours(t, np.array([ev.target]), np.zeros(1))
         elif ev.kind == EV_REST:
@@ -175,6 +183,10 @@ class Dynamics:
     # ------------------------------------------------------------ sampling
     def activations(self, t: np.ndarray) -> np.ndarray:
         return np.maximum(self.act.position(t), 0.0)
+
+    def leads(self, t: np.ndarray) -> np.ndarray:
+        """Lead of each inhibition at times t → [N, J] (runtime/inhibition.py)."""
+        return self.lead.position(t)
 
     def presences(self, t: np.ndarray) -> np.ndarray:
         return np.clip(self.presence.position(t), 0.0, 1.0)

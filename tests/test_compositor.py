@@ -154,3 +154,63 @@ def test_actions_on_the_same_clock_share_function_evaluations(monkeypatch):
     for _ in range(3):
         rt.step()
     assert calls.count(f) == 2 * 2  # frames 1 and 2: once for tempo 1 (X and Y), once for tempo 2
+
+
+def _rivals_plan():
+    """P and Q inhibit each other; both put K at 0.8 (rest 0.2), so K shows whether
+    the robot falls toward rest, and J (P: 0.1, Q: 0.9) shows who is winning."""
+    b = PlanBuilder()
+    b.dof("J", rest=0.5)
+    b.dof("K", rest=0.2)
+    b.action("LOW", {"J": (0.1, 0.1, 0.0), "K": (0.8, 0.8, 0.0)})
+    b.action("HIGH", {"J": (0.9, 0.9, 0.0), "K": (0.8, 0.8, 0.0)})
+    b.behaviour("P", {"LOW": 1.0}, rise=0.5, fall=0.5)
+    b.behaviour("Q", {"HIGH": 1.0}, rise=0.5, fall=0.5)
+    b.inhibit("P", "Q", 1.0)
+    b.inhibit("Q", "P", 1.0)
+    b.scene("s", [(0.0, "select", "P", 1.0, 0), (2.0, "select", "Q", 1.0, 0), (4.0, "select", "P", 1.0, 0),
+                  (6.0, "release", "P", None, 0), (8.0, "release", "Q", None, 0)])
+    return b.build()
+
+
+def test_mutual_inhibition_is_a_competition_the_last_selected_wins():
+    r = render(_rivals_plan(), scene="s", duration=10.0, rate=1000.0)
+    J, K = r.values[:, 0], r.values[:, 1]
+    at = lambda t: int(round(t * 1000))  # noqa: E731
+    # each switch completes over the newcomer's rise (0.5 s): then the winner alone
+    assert np.all(J[at(0.5):at(2.0)] == 0.1)  # P selected
+    assert np.all(J[at(2.5):at(4.0)] == 0.9)  # Q selected last: Q wins, P yields
+    assert np.all(J[at(4.5):at(6.0)] == 0.1)  # P selected again while Q held it down: P wins
+    assert np.all(J[at(6.5):at(8.0)] == 0.9)  # P released: Q, still selected, comes back
+    assert np.all(J[at(8.5):] == 0.5) and np.all(K[at(8.5):] == 0.2)  # both released: rest
+    np.testing.assert_array_equal(r.activations[at(3.0)], [0.0, 1.0])
+    np.testing.assert_array_equal(r.activations[at(5.0)], [1.0, 0.0])
+    # never toward rest in between: K (0.8 under either) keeps > 99% of its pose
+    assert K[at(0.5):at(8.0)].min() > 0.2 + 0.99 * 0.6
+    # C¹ through every switch: at 1 kHz a velocity jump v would show as a second
+    # difference of v·1e-3 (≥ 1e-3 for the 1.6 /s these switches move at); a
+    # smooth ease's is J''·1e-6 (J'' ≲ 20 /s² here)
+    assert np.abs(np.diff(J, 2)).max() < 1e-4
+    assert np.abs(np.diff(K, 2)).max() < 1e-4
+
+
+def test_competition_is_the_same_stepwise_and_at_any_rate():
+    plan = _rivals_plan()
+    fast = render(plan, scene="s", duration=10.0, rate=1000.0)
+    slow = render(plan, scene="s", duration=10.0, rate=30.0)
+    common = np.rint(slow.times * 1000).astype(int)
+    keep = np.isclose(common / 1000, slow.times, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(slow.values[keep], fast.values[common[keep]], atol=1e-12)
+    # the same commands given live, each after the frame at its time
+    from animotion.runtime import commands as C
+
+    rt = Runtime(plan, rate=100.0)
+    live = {0: C.Select("P"), 200: C.Select("Q"), 400: C.Select("P"), 600: C.Release("P"), 800: C.Release("Q")}
+    stepped = []
+    for k in range(1000):
+        if k in live and k == 0:
+            rt.command(live[k])
+        stepped.append(rt.step())
+        if k in live and k > 0:
+            rt.command(live[k])
+    np.testing.assert_allclose(np.array(stepped), render(plan, scene="s", duration=10.0, rate=100.0).values, atol=1e-9)

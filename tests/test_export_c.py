@@ -97,6 +97,31 @@ def test_a_drive_fires_its_urge_in_c_at_the_python_time(tmp_path):
     assert any(e.derived for e in rt.timeline.events)  # the urge did fire inside the run
 
 
+def test_rivals_compete_in_c_as_in_python(tmp_path):
+    """The pet with HAPPY -> AFRAID added beside its AFRAID -> HAPPY: the two compete
+    (the last selected wins) in C exactly as in the Python runtime."""
+    import dataclasses
+
+    plan = build("pet.act").plan
+    names = plan.behaviour_names
+    happy, afraid = names.index("HAPPY"), names.index("AFRAID")
+    inhibit = plan.inhibit.copy()
+    inhibit[happy, afraid] = 1.0
+    assert inhibit[afraid, happy] > 0.0
+    plan = dataclasses.replace(plan, inhibit=inhibit)
+    exe = build_host(plan, tmp_path)
+    cmds = {-1: [("select", names.index("ALIVE"), 1.0), ("select", happy, 1.0)],
+            60: [("select", afraid, 1.0)], 75: [("select", happy, 1.0)], 150: [("release", happy, None)],
+            210: [("select", happy, 0.5)], 270: [("release", afraid, None)], 330: [("release", happy, None)]}
+    n = 400
+    c, py = compare(plan, exe, cmds, n)
+    assert worst(plan, c, py)[0] <= TOLERANCE
+    # they do compete: HAPPY (selected last) keeps AFRAID's arched back down, and
+    # AFRAID's back comes up again once HAPPY is released
+    back = plan.dof_names.index("BACK")
+    assert py[140, back] < 0.4 and py[200, back] > 0.7
+
+
 # ---------------------------------------------------------------- one C form per op
 def test_every_op_of_the_registry_has_a_c_form():
     assert missing_forms() == []
@@ -190,6 +215,8 @@ def tame_plans(draw):
                     fall=draw(st.floats(0.05, 2.0)))
     if n_b > 1 and draw(st.booleans()):
         b.inhibit("B0", "B1", draw(st.floats(0.0, 5.0)))
+        if draw(st.booleans()):  # rivals: they compete
+            b.inhibit("B1", "B0", draw(st.floats(0.0, 5.0)))
     return b.build()
 
 

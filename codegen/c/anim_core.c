@@ -90,6 +90,9 @@ static struct {
     float tempo[ANIM_NA], cycles[ANIM_NA];
     anim_channel phase_err[ANIM_NA];
 #endif
+#if ANIM_NRIV
+    anim_channel lead[ANIM_NRIV]; /* competition: the lead of each rival inhibition */
+#endif
 } S;
 
 /* ---- noise (runtime/noise.py): gradients hashed on demand, no table in RAM ---- */
@@ -212,6 +215,18 @@ static void anim_after(void) {
 #endif
 }
 
+#if ANIM_NRIV
+/* competition (runtime/inhibition.py): a selected behaviour takes the lead over its rivals */
+static void anim_compete(uint8_t b, float t) {
+    for (uint16_t j = 0; j < ANIM_NINH; j++) {
+        int8_t r = (int8_t)ANIM_B(anim_inh_lead[j]);
+        if (r < 0) continue;
+        if ((uint8_t)ANIM_B(anim_inh_from[j]) == b) anim_retarget(&S.lead[r], t, 1.0f, ANIM_F(anim_rise[b]));
+        else if ((uint8_t)ANIM_B(anim_inh_to[j]) == b) anim_retarget(&S.lead[r], t, 0.0f, ANIM_F(anim_rise[b]));
+    }
+}
+#endif
+
 static void anim_select_at(int b, float level, float t) {
     int8_t g = ANIM_B(anim_group[b]);
     anim_before(t);
@@ -219,6 +234,9 @@ static void anim_select_at(int b, float level, float t) {
         for (uint8_t o = 0; o < ANIM_NB; o++)
             if (o != b && ANIM_B(anim_group[o]) == g) anim_move(o, 0.0f, t);
     anim_move((uint8_t)b, level > 0.0f ? level : 0.0f, t);
+#if ANIM_NRIV
+    anim_compete((uint8_t)b, t);
+#endif
     anim_after();
 }
 
@@ -280,6 +298,9 @@ void anim_init(uint32_t seed) {
         anim_channel_init(&S.act[b], 0.0f, ANIM_F(anim_rise[b]));
         anim_channel_init(&S.presence[b], 0.0f, ANIM_F(anim_rise[b]));
     }
+#if ANIM_NRIV
+    for (uint8_t r = 0; r < ANIM_NRIV; r++) anim_channel_init(&S.lead[r], 0.5f, 1.0f); /* rivals start even */
+#endif
 #if ANIM_NI
     for (uint8_t i = 0; i < ANIM_NI; i++) anim_channel_init(&S.inp[i], ANIM_F(anim_input_default[i]), ANIM_F(anim_input_follow[i]));
 #endif
@@ -340,11 +361,18 @@ static void anim_compose(float t, const float *in, float *out) {
         pres[b] = anim_unit(anim_pos(&S.presence[b], t));
     }
 #if ANIM_NINH
-    { /* lateral inhibition: every factor from the activations before any is applied */
+    { /* lateral inhibition: every factor from the activations before any is applied;
+         a rival's hold-down is scaled by its lead (runtime/inhibition.py) */
         float fac[ANIM_NB];
         for (b = 0; b < ANIM_NB; b++) fac[b] = 1.0f;
-        for (j = 0; j < ANIM_NINH; j++)
-            fac[ANIM_B(anim_inh_to[j])] *= 1.0f - anim_smoothstep(ANIM_F(anim_inh_k[j]) * act[ANIM_B(anim_inh_from[j])]);
+        for (j = 0; j < ANIM_NINH; j++) {
+            float hold = anim_smoothstep(ANIM_F(anim_inh_k[j]) * act[ANIM_B(anim_inh_from[j])]);
+#if ANIM_NRIV
+            int8_t r = (int8_t)ANIM_B(anim_inh_lead[j]);
+            if (r >= 0) hold = anim_pos(&S.lead[r], t) * hold;
+#endif
+            fac[ANIM_B(anim_inh_to[j])] *= 1.0f - hold;
+        }
         for (b = 0; b < ANIM_NB; b++) { act[b] *= fac[b]; pres[b] *= fac[b]; }
     }
 #endif
