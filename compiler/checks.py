@@ -75,6 +75,8 @@ class Checker:
             self.behaviour(beh)
         for inh in self.m.inhibits:
             self.inhibit(inh)
+        if self.m.robot is not None:
+            self.idle(self.m.robot)
         for drv in self.m.drives.values():
             self.drive(drv)
         for flt in self.m.filters.values():
@@ -179,6 +181,13 @@ class Checker:
         self.lookup(self.m.behaviours, inh.source, "E210", "behaviour")
         self.lookup(self.m.behaviours, inh.target, "E210", "behaviour")
         self.number(inh.strength, bounds.LEVEL, "an inhibition strength", ("E302", "an inhibition strength must not be negative"))
+
+    def idle(self, robot: ast.Robot) -> None:
+        for extra in robot.idle[1:]:
+            self.bag.error("E215", "a robot idles in one behaviour; this is a second `idle`", extra.span,
+                           Related(robot.idle[0].span, "the first `idle`"))
+        if robot.idle:
+            self.lookup(self.m.behaviours, robot.idle[0].behaviour, "E210", "behaviour")
 
     def drive(self, drv: ast.DriveDecl) -> None:
         if drv.rate is None or drv.urge is None:

@@ -138,6 +138,8 @@ def _behaviours(plan: Plan, model: Model) -> None:
     for inh in model.inhibits:
         inhibit[index[inh.source.text], index[inh.target.text]] = inh.strength.value
     plan.inhibit = inhibit
+    idle = model.robot.idle if model.robot else ()
+    plan.idle_behaviour = index[idle[0].behaviour.text] if idle else -1
 
 
 def _drives(plan: Plan, model: Model) -> None:

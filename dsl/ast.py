@@ -129,10 +129,17 @@ class Dof:
 
 
 @dataclass(frozen=True, slots=True)
+class Idle:
+    behaviour: Name  # `idle NAME`: the behaviour live sessions start in and `reset` returns to
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
 class Robot:
     name: Name
     dofs: tuple[Dof, ...]
     span: Span
+    idle: tuple[Idle, ...] = ()  # as written (the compiler allows one)
 
 
 @dataclass(frozen=True, slots=True)

@@ -188,6 +188,8 @@ class _Printer:
             if x.filtered is not None:
                 parts.append("filtered" if x.filtered else "unfiltered")
             items.append((" ".join(parts), x.span))
+        items += [(f"idle {self.name(i.behaviour)}", i.span) for i in d.idle]
+        items.sort(key=lambda item: (item[1].line, item[1].col))  # as written: comments stay beside their line
         self.block(f"robot {self.name(d.name)}", items, d, one_line_ok=False)
 
     def _InputDecl(self, d: ast.InputDecl) -> None:

@@ -101,7 +101,13 @@ class ToAst(Transformer):
         return ast.Import(children[0].text, self._span(meta))
 
     def robot(self, meta, children):
-        return ast.Robot(children[0], tuple(children[1:]), self._span(meta))
+        items = children[1:]
+        dofs = tuple(x for x in items if isinstance(x, ast.Dof))
+        idle = tuple(x for x in items if isinstance(x, ast.Idle))
+        return ast.Robot(children[0], dofs, self._span(meta), idle)
+
+    def robot_idle(self, meta, children):
+        return ast.Idle(children[0], self._span(meta))
 
     def dof(self, meta, children):
         name, kind, *opts = children

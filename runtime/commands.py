@@ -64,10 +64,15 @@ class Rest:
 
 
 @dataclass(frozen=True, slots=True)
+class Reset:
+    """Rest, then select the robot's idle behaviour (if it names one): back to idling."""
+
+
+@dataclass(frozen=True, slots=True)
 class SetFilter:
     """Choose the global filter (None: none)."""
 
     name: str | None
 
 
-Command = Select | Release | SetInput | Look | Drive | Stop | Tempo | Rest | SetFilter
+Command = Select | Release | SetInput | Look | Drive | Stop | Tempo | Rest | Reset | SetFilter

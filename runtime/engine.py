@@ -52,9 +52,19 @@ def entry_frame(t: float, rate: float) -> int:
     return f
 
 
-def scene_events(plan: Plan, scene: str | None, behaviour: str | None) -> list[Event]:
+def idle_events(plan: Plan, t: float) -> list[Event]:
+    """Selecting the robot's idle behaviour at time t (none if the robot names none)."""
+    return [Event(t, EV_SELECT, int(plan.idle_behaviour), 1.0)] if plan.idle_behaviour >= 0 else []
+
+
+def scene_events(plan: Plan, scene: str | None, behaviour: str | None, idle: bool = False) -> list[Event]:
+    """The events a run starts with: a scene's, or a behaviour selected at 0. With
+    `idle`, a run without `behaviour` starts in the robot's idle behaviour (at 0,
+    before the scene's events); a behaviour given by name replaces it."""
     if scene is not None and behaviour is not None:
         raise CommandError("choose a scene or a behaviour, not both")
+    if idle and behaviour is None:
+        return idle_events(plan, 0.0) + scene_events(plan, scene, None)
     if scene is not None:
         s = _lookup(plan, "scene", scene)
         sl = plan.scene_events(s)
@@ -103,6 +113,7 @@ class Runtime:
         filter: str | None = None,
         tempo_warp: float = DEFAULT_TEMPO_WARP,
         block: int | None = None,
+        idle: bool = False,
     ):
         if not rate > 0:
             raise CommandError(f"the frame rate must be positive, not {rate}")
@@ -111,7 +122,7 @@ class Runtime:
         self.programs = Programs(plan, self.seed)
         self.compositor = Compositor(plan, self.programs)
         initial_filter = _lookup(plan, "filter", filter) if filter is not None else -1
-        events = scene_events(plan, scene, behaviour)
+        events = scene_events(plan, scene, behaviour, idle)  # idle: a live session (puppet, run, preview, demo)
         self.timeline = Timeline(Dynamics(plan, tempo_warp=tempo_warp, initial_filter=initial_filter), events)
         self.scene_end = max((e.time for e in events), default=0.0)
         self.filtering = len(plan.filter_names) > 0
@@ -312,6 +323,8 @@ class Runtime:
             return [Event(t, EV_TEMPO, _lookup(plan, "action", cmd.action), float(cmd.value))]
         if isinstance(cmd, C.Rest):
             return [Event(t, EV_REST)]
+        if isinstance(cmd, C.Reset):
+            return [Event(t, EV_REST)] + idle_events(plan, t)
         if isinstance(cmd, C.SetFilter):
             return [Event(t, EV_FILTER, _lookup(plan, "filter", cmd.name) if cmd.name else -1)]
         raise CommandError(f"not a runtime command: {cmd!r}")

@@ -108,6 +108,7 @@ class Plan:
     behaviour_fall: np.ndarray = _f(0)  # seconds to reach a lowered target
     behaviour_filter: np.ndarray = _i(0)  # filter blended in with activation, -1 none
     inhibit: np.ndarray = _f(0, 0)  # [B, B]: inhibit[a, b] = k, a's activation holds b down
+    idle_behaviour: int = -1  # the robot's `idle` behaviour (live sessions start in it), -1 none
 
     # drives (feedback): accumulators in [0, 1] that grow at `rate` while none of their
     # sating behaviours is selected, fall at `decay` while one is, and select `urge`
@@ -270,6 +271,7 @@ class Plan:
             )
             for a in np.flatnonzero(self.behaviour_weights[b]):
                 out.append(f"        [{self.action_names[a]}, {self.behaviour_weights[b, a]:g}]")
+        out.append(f"idle {self.behaviour_names[self.idle_behaviour] if self.idle_behaviour >= 0 else '-'}")
         rows, cols = np.nonzero(self.inhibit)
         out.append(f"inhibitions {len(rows)}")
         for a, b in zip(rows, cols):

@@ -151,6 +151,9 @@ def build_plan(meta: dict, arrays: dict[str, np.ndarray], path) -> "Plan":  # no
             if isinstance(default, str):
                 if not isinstance(v, str) or len(v) > bounds.MAX_NAME_CHARS:
                     c.fail(f"`{f.name}` is not a name")
+            elif isinstance(default, int):
+                if type(v) is not int:  # noqa: E721 — JSON true/false are not indices
+                    c.fail(f"`{f.name}` is not an integer")
             else:
                 c.names(f.name, v, bounds.MAX_CODE if f.name == "prog_text" else bounds.MAX_NAMES)
             values[f.name] = v
@@ -225,6 +228,8 @@ def check_plan(plan, path="plan") -> None:
     c.within("behaviour_fall", c.array("behaviour_fall", plan.behaviour_fall, "f", B), bounds.DURATION)
     c.index("behaviour_filter", c.array("behaviour_filter", plan.behaviour_filter, "i", B), -1, F)
     c.within("inhibit", c.array("inhibit", plan.inhibit, "f", B, B), bounds.LEVEL)
+    if type(plan.idle_behaviour) is not int or not -1 <= plan.idle_behaviour < B:  # noqa: E721
+        c.fail(f"`idle_behaviour` is not a behaviour's index in [0, {B}) or -1")
 
     # drives, filters
     c.within("drive_rate", c.array("drive_rate", plan.drive_rate, "f", KD), bounds.DRIVE_RATE)

@@ -93,8 +93,8 @@ class Puppeteer:
             return [Quit()]
         if "kill" in new:
             return [Kill()]
-        if "reset" in new:
-            out.append(C.Rest())
+        if "reset" in new:  # back to idling: rest, then the robot's idle behaviour
+            out.append(C.Reset())
         for button in sorted(new):
             name = self.mapping.button_behaviour(button)
             if name is not None:

@@ -43,7 +43,7 @@ def test_run_drives_a_line_board(tmp_path):
 
 
 def test_usage_errors():
-    assert run("pet.act").returncode == 2  # neither --behaviour nor --scene
+    assert run("pet.act", "--behaviour", "HAPPY", "--scene", "demo").returncode == 2  # both (neither idles: tests/test_idle.py)
     assert run("pet.act", "--behaviour", "HAPPY", "--driver", "maestro").returncode == 2  # hardware needs a rig
 
 

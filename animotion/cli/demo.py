@@ -48,7 +48,7 @@ def command(path: str, scene: str, speed: float, no_realtime: bool, duration: fl
 
     plan, sources = load_program(path)
     guard_output(output, sources)
-    rt = Runtime(plan, rate=RATE, seed=seed, scene=scene)
+    rt = Runtime(plan, rate=RATE, seed=seed, scene=scene, idle=True)
     s = plan.index("scene", scene)
     if duration is None:
         duration = float(plan.scene_duration[s]) + SETTLE

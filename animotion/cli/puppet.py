@@ -59,7 +59,7 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
-    runtime = Runtime(plan, rate=rate, seed=seed, behaviour=behaviour, filter=filter_name)
+    runtime = Runtime(plan, rate=rate, seed=seed, behaviour=behaviour, filter=filter_name, idle=True)
     runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
     mapping = PuppetMap(plan, faces=faces, moods=moods)
     puppeteer = Puppeteer(mapping)
@@ -80,7 +80,7 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
                     killed[0] = True
                     click.echo("KILLED: wheels stopped, torque off (reset resumes)", err=True)
                     continue
-                if isinstance(cmd, C.Rest) and killed[0]:
+                if isinstance(cmd, C.Reset) and killed[0]:
                     motor.command("resume")
                     killed[0] = False
                 runtime.command(cmd)

@@ -1,6 +1,7 @@
-"""`animotion run PATH (--behaviour NAME | --scene NAME) [--driver ...] [--port URL] [--rig RIG.toml] ...`
+"""`animotion run PATH [--behaviour NAME | --scene NAME] [--driver ...] [--port URL] [--rig RIG.toml] ...`
 
-Runs a behaviour or scene live: synthesis here, the motor layer in its own
+Runs a behaviour or scene live, starting in the robot's `idle` behaviour (a
+`--behaviour` replaces it; with neither option the robot just idles): synthesis here, the motor layer in its own
 process (see animotion/cli/live.py). Once a second a line of loop statistics
 is printed; however the run ends, the wheels are brought to 0.
 """
@@ -24,21 +25,24 @@ from animotion.cli.live import check_rate, live_loop, motor_options, resolve_rig
 def command(path: str, behaviour: str | None, scene: str | None, driver: str | None, port: str | None,
             rig_path: str | None, watchdog: float | None, log_path: str | None, rate: float,
             duration: float | None, seed: int, filter_name: str | None) -> None:
-    """Run a behaviour or a scene live on a robot (the simulated one by default)."""
+    """Run a behaviour or a scene live on a robot (the simulated one by default), from its idle behaviour."""
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
 
-    if (behaviour is None) == (scene is None):
-        raise click.UsageError("give exactly one of --behaviour NAME or --scene NAME")
+    if behaviour is not None and scene is not None:
+        raise click.UsageError("give at most one of --behaviour NAME or --scene NAME")
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
+    if behaviour is None and scene is None and plan.idle_behaviour < 0:
+        raise click.UsageError(f"{plan.robot or 'the robot'} names no `idle` behaviour: give --behaviour NAME or --scene NAME")
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
-    runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name)
+    runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name, idle=True)
     runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
     motor = MotorProcess(rig, rate, watchdog=watchdog)
     motor.start()  # DriverError (e.g. a missing port) is reported by run_guarded
     where = f" on {rig.port}" if rig.port else ""
-    click.echo(f"running {scene or behaviour} on {rig.driver}{where} at {rate:g} Hz"
+    playing = scene or behaviour or plan.behaviour_names[plan.idle_behaviour]
+    click.echo(f"running {playing} on {rig.driver}{where} at {rate:g} Hz"
                + (f" for {duration:g} s" if duration is not None else "") + "  (Ctrl-C stops)")
     if live_loop(runtime, motor, rate, duration=duration, until_done=scene is not None):
         exit_with(130)

@@ -55,6 +55,8 @@ def occurrences(decl: ast.Decl) -> Iterator[Occurrence]:
     elif isinstance(decl, ast.Robot):
         for d in decl.dofs:
             yield from _name("dof", d.name, True)
+        for i in decl.idle:
+            yield from _name("behaviour", i.behaviour)
     elif isinstance(decl, ast.InputDecl):
         yield Occurrence("input", decl.name.name, decl.name.span, True)
     elif isinstance(decl, (ast.NoiseDecl, ast.FunctionDecl)):

@@ -206,7 +206,7 @@ class PreviewSession:
             raise CommandError(f"the preview runs at up to {MAX_RATE:g} Hz, not {rate:g}")
         self.plan = plan
         self.rate = float(rate)
-        self.runtime = Runtime(plan, rate=rate, seed=seed, behaviour=behaviour, scene=scene, filter=filter)
+        self.runtime = Runtime(plan, rate=rate, seed=seed, behaviour=behaviour, scene=scene, filter=filter, idle=True)
         self.runtime.prime()  # fill the filter's look-ahead before the real-time thread starts
         self.lock = threading.Lock()  # the Runtime is not thread-safe: step, command and inspection take it
         self.stride = max(1, math.ceil(self.rate / MAX_STREAM_RATE - 1e-9))
