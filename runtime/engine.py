@@ -163,7 +163,12 @@ class Runtime:
 
     def command(self, cmd: C.Command) -> None:
         """Apply a command now (at the time of the last frame returned)."""
-        events = self._resolve(cmd, self.time)
+        self.command_at(cmd, self.time)
+
+    def command_at(self, cmd: C.Command, time: float) -> None:
+        """Apply a command that takes effect at `time` (seconds on this runtime's clock,
+        past or future): a lockstep show's commands carry the show time they act at."""
+        events = self._resolve(cmd, float(time))
         if self._stream is not None:
             self._stream.invalidate(self.frame)  # before the source changes
         for ev in events:

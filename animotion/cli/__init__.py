@@ -20,6 +20,7 @@ COMMANDS = {
     "puppet": "puppet",
     "preview": "preview",
     "demo": "demo",
+    "show": "show",
 }
 
 

@@ -21,13 +21,25 @@ from animotion.cli.live import check_rate, live_loop, motor_options, resolve_rig
 @click.option("--duration", type=float, metavar="SEC", help="Stop after this many seconds (default: scene end or Ctrl-C).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--filter", "filter_name", metavar="NAME", help="Global motion filter.")
+@click.option("--join", "join_show", metavar="[NAME@]SHOW", help="Follow the show SHOW (`animotion show`) over DDS as robot NAME.")
 def command(path: str, behaviour: str | None, scene: str | None, driver: str | None, port: str | None,
             rig_path: str | None, watchdog: float | None, log_path: str | None, rate: float,
-            duration: float | None, seed: int, filter_name: str | None) -> None:
+            duration: float | None, seed: int, filter_name: str | None, join_show: str | None) -> None:
     """Run a behaviour or a scene live on a robot (the simulated one by default)."""
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
 
+    if join_show is not None:
+        if behaviour is not None or scene is not None:
+            raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
+        from animotion.cli.show import join
+
+        check_rate(rate, duration, watchdog)
+        plan, _ = load_program(path)
+        rig = resolve_rig(plan, rig_path, driver, port, log_path)
+        if join(plan, join_show, rig, rate=rate, seed=seed, filter_name=filter_name, watchdog=watchdog, duration=duration):
+            exit_with(130)
+        return
     if (behaviour is None) == (scene is None):
         raise click.UsageError("give exactly one of --behaviour NAME or --scene NAME")
     check_rate(rate, duration, watchdog)

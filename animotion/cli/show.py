@@ -1,0 +1,100 @@
+"""`animotion show SHOW.act --scene NAME [--name SHOW]`: conduct a show over DDS.
+
+Robots follow it with `animotion run ROBOT --join [NAME@]SHOW` (see `join`
+below, which run.py hands off to). DDS settings come from the environment as
+in ROS 2: $ROS_DOMAIN_ID and $CYCLONEDDS_URI. `cyclonedds` is the `show`
+extra, imported only here. See docs/ros2.md.
+"""
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import click
+
+from animotion.cli.common import exit_with, load_program
+from animotion.diagnostics import AnimotionError
+
+TRACE_ENV = "ANIMOTION_SHOW_TRACE"  # a directory: each robot writes <name>.csv of its frames (measurement)
+
+
+def _show_package():
+    try:
+        import cyclonedds  # noqa: F401
+    except ImportError:
+        raise AnimotionError("shows run on DDS: install the `show` extra (pip install 'animotion[show]')") from None
+    import animotion.show as show
+
+    return show
+
+
+def _default_name(text: str) -> str:
+    name = re.sub(r"[^A-Za-z0-9_]", "_", text) or "show"
+    return name if name[0].isalpha() else f"s_{name}"
+
+
+@click.command("show")
+@click.argument("path")
+@click.option("--scene", metavar="NAME", help="Play this scene (default: only live commands).")
+@click.option("--name", "show_name", metavar="SHOW", help="The show's name robots --join (default: the file's stem).")
+@click.option("--duration", type=float, metavar="SEC", help="Stop after this much show time (default: scene end or Ctrl-C).")
+@click.option("--lead", type=float, default=0.05, show_default=True, metavar="SEC",
+              help="Live commands act this long after they arrive, so every robot applies them at the same show time.")
+@click.option("--start", "start_lead", type=float, default=1.0, show_default=True, metavar="SEC",
+              help="Seconds from now to show time 0.")
+def command(path: str, scene: str | None, show_name: str | None, duration: float | None, lead: float,
+            start_lead: float) -> None:
+    """Conduct a show: publish its clock and command log on DDS for robots to follow."""
+    if duration is not None and duration < 0:
+        raise click.UsageError("--duration must be >= 0")
+    if not 0 <= lead <= 10 or not 0 <= start_lead <= 60:
+        raise click.UsageError("--lead must be in [0, 10] s and --start in [0, 60] s")
+    if scene is None and duration is None:
+        click.echo("no --scene: conducting live commands only, until Ctrl-C", err=True)
+    plan, _ = load_program(path)
+    _show_package()
+    from animotion.show.conductor import Conductor
+    from animotion.show.dds import show_topic
+
+    name = show_name or _default_name(Path(path).stem)
+    cond = Conductor(plan, name, scene=scene, lead=lead, start_lead=start_lead,
+                     warn=lambda m: click.echo(m, err=True))
+    click.echo(f"conducting show {name}" + (f", scene {scene}" if scene else "") + f" ({cond.seq} scene commands);"
+               f" robots: animotion run ROBOT --join NAME@{name}; live commands on {show_topic(name, 'command')}"
+               "  (Ctrl-C stops)")
+
+    def each_second() -> None:
+        click.echo(f"show time {cond.show_time():.1f} s, {cond.seq} commands, "
+                   f"{', '.join(cond.runtime.current_behaviours()) or 'at rest'}")
+
+    try:
+        cond.run(duration=duration, each_second=each_second)
+    except KeyboardInterrupt:
+        click.echo("interrupted: the robots go idle", err=True)
+        exit_with(130)
+    click.echo(f"show {name} ended at show time {cond.show_time():.2f} s; the robots go idle")
+
+
+def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | None, watchdog: float | None,
+         duration: float | None) -> bool:
+    """`animotion run ROBOT --join [NAME@]SHOW`: follow a show. Returns True when interrupted."""
+    _show_package()
+    from animotion.runtime.motor.process import MotorProcess
+    from animotion.show.dds import check_name
+    from animotion.show.robot import ShowRobot
+
+    robot, _, show = target.rpartition("@")
+    robot = check_name(robot or _default_name(plan.robot or "robot"), "robot name")
+    check_name(show, "show name")
+    trace_dir = os.environ.get(TRACE_ENV)
+    trace = str(Path(trace_dir) / f"{robot}.csv") if trace_dir else None
+    say = lambda m: click.echo(m, err=True)  # noqa: E731
+    follower_kw = dict(rate=rate, seed=seed, filter=filter_name, trace=trace, say=say)
+    follower = ShowRobot(plan, robot, show, **follower_kw)  # DDS first: the motor's watchdog starts with the motor
+    motor = MotorProcess(rig, rate, watchdog=watchdog)
+    motor.start()  # DriverError (e.g. a missing port) is reported by run_guarded
+    where = f" on {rig.port}" if rig.port else ""
+    click.echo(f"robot {robot} joining show {show} on {rig.driver}{where} at {rate:g} Hz"
+               + (f" for {duration:g} s" if duration is not None else "") + "  (Ctrl-C stops)")
+    return follower.run(motor, duration)

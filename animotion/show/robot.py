@@ -1,0 +1,197 @@
+"""A robot in a show: its own plan, rig and motor process; the conductor's
+clock and command log; its frames computed here (lockstep).
+
+Frame k of a show is due at show time k / rate, i.e. at the local time where
+the conductor's clock (estimated by `ClockSync`) reads epoch + k / rate. A
+robot joining late (or restarted) waits for the whole log (every seq below the
+count the clock announces), applies it to a fresh Runtime and steps it, without
+sending, up to the frame due now: it comes in in phase and its motors never
+replay the past. A robot that loses the conductor (liveliness lost, or no clock
+sample for `dds.LEASE` s, or the show ended) goes idle on its own timeline: all
+behaviours released (rest pose) and the drive inputs stopped, so the wheels come
+to 0; its motor process keeps its own watchdog throughout.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from typing import Callable, TextIO
+
+import numpy as np
+
+from animotion.diagnostics import DriverError
+from animotion.runtime import commands as C
+from animotion.runtime.engine import Runtime
+from animotion.runtime.plan import Plan
+
+from . import dds, log
+from .clocksync import ClockSync
+from .messages import ENDED, ClockPing, ClockPong, Header, JointState, ShowClock, ShowCommand, String, ros_time
+
+SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling starts
+PING_FAST, PING_SLOW = 0.05, 0.2  # seconds between clock pings before / after the first estimate
+JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame above it)
+
+
+class ShowRobot:
+    def __init__(self, plan: Plan, name: str, show: str, *, rate: float = 30.0, seed: int = 0,
+                 filter: str | None = None, clock: Callable[[], float] = time.monotonic, domain: int | None = None,
+                 trace: str | None = None, say: Callable[[str], None] = print):
+        self.plan, self.rate, self.seed, self.filter = plan, float(rate), seed, filter
+        self.motor = None
+        self.name, self.show = dds.check_name(name, "robot name"), dds.check_name(show, "show name")
+        self.clock, self.say = clock, say
+        self.period = 1.0 / self.rate
+        self.sync = ClockSync()
+        self.session: int | None = None
+        self.epoch = 0.0
+        self.logs: dict[int, dict[int, tuple[float, str]]] = {}  # session -> seq -> (show time, JSON)
+        self.announced = 0  # commands the conductor says it has published
+        self.ended = False
+        self.following = False
+        self.last_clock = -math.inf  # local time of the last clock sample
+        self.next_ping, self.ping_seq = -math.inf, 0
+        bus = self.bus = dds.Bus(domain)
+        self.clock_r = bus.reader(dds.show_topic(show, "clock"), ShowClock, dds.CLOCK_QOS)
+        self.log_r = bus.reader(dds.show_topic(show, "commands"), ShowCommand, dds.LOG_QOS)
+        self._pongs: deque[tuple[float, float, float, float]] = deque(maxlen=256)  # filled on the DDS thread
+        self.pong_r = bus.reader(dds.show_topic(show, "pong"), ClockPong, dds.SYNC_QOS, on_data=self._pong)
+        self.ping_w = bus.writer(dds.show_topic(show, "ping"), ClockPing, dds.SYNC_QOS)
+        self.ros_r = bus.reader(dds.robot_topic(name, "command"), String, dds.ROS_QOS)
+        self.joints_w = bus.writer(dds.robot_topic(name, "joint_states"), JointState, dds.ROS_QOS)
+        self.joints_every = max(1, int(round(self.rate / JOINT_STATE_RATE)))
+        self.runtime = self._fresh()
+        self.base = 0.0  # local time of this runtime's time 0
+        self._trace: TextIO | None = open(trace, "w", buffering=1 << 16, encoding="utf-8") if trace else None
+        if self._trace:
+            self._trace.write("frame,show_time,monotonic,following," + ",".join(plan.dof_names) + "\n")
+
+    def _fresh(self) -> Runtime:
+        return Runtime(self.plan, rate=self.rate, seed=self.seed, filter=self.filter)
+
+    # ------------------------------------------------------------ DDS in
+    def poll(self, now: float) -> None:
+        for s in dds.valid(self.clock_r.take(16)):
+            if s.session != self.session:
+                self.session, self.epoch, self.ended = s.session, s.epoch, False
+                self.sync.reset()  # a new conductor may run on another clock
+                self.logs = {s.session: self.logs.get(s.session, {})}
+                self.say(f"show {self.show}: conductor session {s.session:x}")
+            self.announced, self.ended, self.last_clock = int(s.commands), s.state == ENDED, now
+        for c in dds.valid(self.log_r.take(256)):
+            entry = self.logs.setdefault(c.session, {})
+            if c.seq not in entry:
+                entry[c.seq] = (c.time, c.command)
+                if self.following and c.session == self.session:
+                    log.apply(self.runtime, [(c.time, c.command)], self.say)
+        while self._pongs:
+            self.sync.add(*self._pongs.popleft())
+        for s in dds.valid(self.ros_r.take(16)):
+            log.apply(self.runtime, [(self.runtime.time, s.data)], self.say)
+        if now >= self.next_ping:
+            self.ping_w.write(ClockPing(self.name, self.ping_seq, self.clock()))
+            self.ping_seq += 1
+            self.next_ping = now + (PING_SLOW if self.sync.ready else PING_FAST)
+
+    def _pong(self, reader) -> None:
+        t4 = self.clock()  # on arrival: the frame loop's polling must not count as delay
+        for p in dds.valid(reader.take(64)):
+            if p.robot == self.name:
+                self._pongs.append((p.t1, p.t2, p.t3, t4))
+
+    def conductor_alive(self, now: float) -> bool:
+        return (self.session is not None and not self.ended and now - self.last_clock < dds.LEASE
+                and self.clock_r.get_liveliness_changed_status().alive_count > 0)
+
+    # ------------------------------------------------------------ joining and leaving
+    def update(self, now: float) -> None:
+        alive = self.conductor_alive(now)
+        if self.following and not alive:
+            self.following = False
+            self.idle()
+            self.say(f"show {self.show}: {'ended' if self.ended else 'lost the conductor'}; idle")
+        elif not self.following and alive and self.sync.ready:
+            entries = self.logs.get(self.session, {})
+            started = now - self.sync.to_local(self.epoch, now) >= -self.period  # until then, frames go on as they were
+            if started and all(seq in entries for seq in range(self.announced)):
+                self.join(entries)
+        if self.following:
+            self.base = self.sync.to_local(self.epoch, now)
+
+    def join(self, entries: dict[int, tuple[float, str]]) -> None:
+        self.runtime = self._fresh()
+        log.apply(self.runtime, [entries[s] for s in sorted(entries)], self.say)
+        self.following = True
+        self.base = self.sync.to_local(self.epoch, self.clock())
+        self.say(f"show {self.show}: joined at show time {self.clock() - self.base:.3f} s"
+                 f" (clock offset {self.sync.offset(self.clock()):+.6f} s, round trip {self.sync.delay * 1e3:.2f} ms)")
+
+    def idle(self) -> None:
+        """Rest pose and wheels stopping, from the last frame on."""
+        self.runtime.command(C.Rest())
+        if {"drive.forward", "drive.turn"} <= set(self.plan.input_names):
+            self.runtime.command(C.Stop())
+
+    # ------------------------------------------------------------ the loop
+    def _sleep_until(self, target: float) -> None:
+        while (rem := target - self.clock()) > 0:
+            if rem > SPIN:
+                time.sleep(rem - SPIN)
+
+    def run(self, motor, duration: float | None = None) -> bool:
+        """Feed the (started) motor process, following the show, until `duration` seconds
+        have passed (or Ctrl-C: returns True). However it ends, the motor process is
+        stopped (wheels to 0)."""
+        self.motor = motor
+        start = self.clock()
+        self.base = start
+        interrupted = False
+        next_report = start + 1.0
+        frames = 0
+        try:
+            while duration is None or self.clock() - start < duration:
+                now = self.clock()
+                self.poll(now)
+                self.update(now)
+                rt = self.runtime
+                due = int(math.floor((now - self.base) * self.rate))
+                while rt.frame < due:  # behind (joining, or a stall): step, don't send, keep the phase
+                    rt.step()
+                self._sleep_until(self.base + rt.frame * self.period)
+                frame = rt.step()
+                self.motor.send(frame)
+                frames += 1
+                if self._trace:
+                    self._trace.write(f"{rt.frame - 1},{rt.time:.6f},{time.monotonic():.6f},{int(self.following)},"
+                                      + ",".join(repr(float(v)) for v in frame) + "\n")
+                if rt.frame % self.joints_every == 0:
+                    self.publish_joints(frame)
+                if now >= next_report:
+                    next_report += 1.0
+                    self.report()
+        except KeyboardInterrupt:
+            interrupted = True
+            self.say("interrupted: stopping the wheels")
+        finally:
+            self.motor.stop()
+            for msg in self.motor.events():
+                self.say(f"motor: {msg}")
+            if self._trace:
+                self._trace.close()
+        st = self.motor.stats()
+        self.say(f"done: {frames} frames sent, {st.frame} motor frames, NaN replacements {st.nan}, wheels stopped")
+        return interrupted
+
+    def publish_joints(self, frame: np.ndarray) -> None:
+        """sensor_msgs/JointState: positions are the DOF targets, normalized as in the plan."""
+        self.joints_w.write(JointState(Header(ros_time(time.time()), self.name), list(self.plan.dof_names),
+                                       [float(v) for v in frame], [], []))
+
+    def report(self) -> None:
+        for msg in self.motor.events():
+            self.say(f"motor: {msg}")
+        state = "following" if self.following else "idle"
+        self.say(f"{self.name} {state} t={self.runtime.time:.2f} s  " + self.motor.stats().line())
+        if not self.motor.alive:
+            raise DriverError("the motor process ended unexpectedly")

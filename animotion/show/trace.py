@@ -1,0 +1,51 @@
+"""Reading the frame traces robots write (ANIMOTION_SHOW_TRACE) and measuring
+the skew between robots: how far apart in real time they sent the same show
+frame. Used by the tests and benchmarks/show.py; needs no DDS."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Trace:
+    frame: np.ndarray  # [N] frame index (show frame while following)
+    show_time: np.ndarray  # [N]
+    sent: np.ndarray  # [N] time.monotonic() when handed to the motor process
+    following: np.ndarray  # [N] bool
+    values: np.ndarray  # [N, D]
+    dof_names: list[str]
+
+
+def read_trace(path: str | Path) -> Trace:
+    with open(path, encoding="utf-8") as f:
+        header = f.readline().strip().split(",")
+    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return Trace(a[:, 0].astype(int), a[:, 1], a[:, 2], a[:, 3] > 0, a[:, 4:], header[4:])
+
+
+def followed(t: Trace, after: float = -np.inf) -> dict[int, int]:
+    """Show frame -> row, for the frames sent while following (the last stretch
+    wins: a rejoin restarts the show frames' rows). Rows sent before monotonic
+    time `after` are left out."""
+    rows = np.flatnonzero(t.following & (t.sent >= after))
+    return {int(t.frame[r]): int(r) for r in rows}
+
+
+def skew(traces: list[Trace]) -> np.ndarray:
+    """For each show frame every trace followed: max - min of the send times (seconds)."""
+    maps = [followed(t) for t in traces]
+    common = sorted(set.intersection(*(set(m) for m in maps))) if maps else []
+    if not common:
+        return np.zeros(0)
+    sent = np.array([[t.sent[m[k]] for k in common] for t, m in zip(traces, maps)])
+    return sent.max(axis=0) - sent.min(axis=0)
+
+
+def percentiles(x: np.ndarray) -> tuple[float, float, float]:
+    """(p50, p99, max), or NaNs for no data."""
+    if len(x) == 0:
+        return (float("nan"),) * 3
+    return float(np.percentile(x, 50)), float(np.percentile(x, 99)), float(x.max())
