@@ -1,0 +1,197 @@
+"""Shows over DDS, end to end on loopback: real conductor and robot processes on
+the real CLI (sim driver), an independent ROS 2 reader, kill -9 and restarts.
+
+Every process gets CYCLONEDDS_URI = loopback only, no multicast, and a
+ROS_DOMAIN_ID of its test's own, so nothing leaves the machine."""
+# no `from __future__ import annotations`: cyclonedds resolves the IDL field types at class creation
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+cyclonedds = pytest.importorskip("cyclonedds", reason="the `show` extra (cyclonedds) is not installed")
+
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.types import float64, int32, sequence, uint32  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.qos import Policy, Qos  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
+
+from animotion.runtime.engine import Runtime, render  # noqa: E402
+from animotion.runtime.plan import Plan  # noqa: E402
+from animotion.show.dds import loopback_config  # noqa: E402
+from animotion.show.trace import followed, percentiles, read_trace, skew  # noqa: E402
+from showkit import animotion, build_plans, following_since, loopback_env, stop, trace_rows, wait_for  # noqa: E402
+
+# the in-process participants (the independent reader, the skewed robot) stay on loopback too
+os.environ["CYCLONEDDS_URI"] = loopback_config()
+DOMAIN = 120 + os.getpid() % 25 * 4  # four domains per test run, apart from other runs
+STARTUP = 120.0  # seconds a process may take to come up on a loaded machine
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory):
+    return build_plans(tmp_path_factory.mktemp("show"))
+
+
+# ---------------------------------------------------------------- ROS 2 types, from the .msg files
+# builtin_interfaces/msg/Time.msg: int32 sec, uint32 nanosec
+# std_msgs/msg/Header.msg: builtin_interfaces/Time stamp, string frame_id
+# sensor_msgs/msg/JointState.msg: Header header, string[] name, float64[] position, velocity, effort
+# std_msgs/msg/String.msg: string data
+# (rmw_cyclonedds names a type <package>::msg::dds_::<Name>_ and a topic /x as rt/x)
+
+
+@dataclass
+class RosTime(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class RosHeader(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: RosTime
+    frame_id: str
+
+
+@dataclass
+class RosJointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: RosHeader
+    name: sequence[str] = field(default_factory=list)
+    position: sequence[float64] = field(default_factory=list)
+    velocity: sequence[float64] = field(default_factory=list)
+    effort: sequence[float64] = field(default_factory=list)
+
+
+@dataclass
+class RosString(IdlStruct, typename="std_msgs::msg::dds_::String_"):
+    data: str
+
+
+ROS_DEFAULT = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.Volatile,
+                  Policy.History.KeepLast(10))
+
+
+def test_an_independent_ros2_reader_decodes_joint_states_and_a_ros2_string_selects(plans, tmp_path):
+    pet_path, _ = plans
+    pet = Plan.load(pet_path)
+    env = loopback_env(DOMAIN)
+    robot = animotion(["run", str(pet_path), "--join", "jr@noshow", "--duration", "150"], env, tmp_path / "jr.log")
+    try:
+        dp = DomainParticipant(DOMAIN)
+        reader = DataReader(dp, Topic(dp, "rt/jr/joint_states", RosJointState), qos=ROS_DEFAULT)
+        writer = DataWriter(dp, Topic(dp, "rt/jr/command", RosString), qos=ROS_DEFAULT)
+        got: list = []
+
+        def some() -> bool:
+            got.extend(s for s in reader.take(64) if isinstance(s, RosJointState))
+            return bool(got) or robot.poll() is not None
+
+        wait_for(some, STARTUP, "a JointState sample")
+        s = got[-1]
+        assert s.name == pet.dof_names and s.header.frame_id == "jr"
+        assert abs(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 - time.time()) < 60
+        rest = Runtime(pet, rate=30).step()  # no show yet: the robot idles at rest
+        np.testing.assert_allclose(s.position, rest, atol=1e-12)
+        assert s.velocity == [] and s.effort == []
+
+        moved = []
+
+        def happy() -> bool:
+            writer.write(RosString('{"select": "HAPPY"}'))  # as `ros2 topic pub /jr/command std_msgs/String` would
+            moved.extend(x for x in reader.take(64) if isinstance(x, RosJointState)
+                         and np.max(np.abs(np.array(x.position) - rest)) > 1e-3)
+            return bool(moved) or robot.poll() is not None
+
+        wait_for(happy, 60, "the robot to move after a ROS 2 command", step=0.2)
+        assert moved, (tmp_path / "jr.log").read_text()
+    finally:
+        (code,) = stop([robot])
+    out = (tmp_path / "jr.log").read_text()
+    assert code == 130 and "wheels stopped" in out and "Traceback" not in out, out
+
+
+def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_path):
+    """10 robots (sim driver, 30 Hz) follow one show. Their frames equal the show's
+    offline render at every show frame; robot r3 is killed (-9) mid-show and
+    restarted: it catches up in phase without replaying the past on its motors;
+    then the conductor is killed (-9): every robot goes idle, wheels at 0."""
+    pet_path, band_path = plans
+    traces, traces2 = tmp_path / "traces", tmp_path / "traces2"
+    traces.mkdir()
+    traces2.mkdir()
+    env, env2 = loopback_env(DOMAIN + 1, traces), loopback_env(DOMAIN + 1, traces2)
+    names = [f"r{i}" for i in range(10)]
+
+    def robot(name: str, e: dict) -> subprocess.Popen:
+        return animotion(["run", str(pet_path), "--join", f"{name}@band", "--duration", "300",
+                          "--log", str(tmp_path / f"{name}-{e is env2}.sim.csv")], e, tmp_path / f"{name}-{e is env2}.log")
+
+    robots = {n: robot(n, env) for n in names}
+    conductor = animotion(["show", str(band_path), "--scene", "band", "--name", "band", "--duration", "300"], env,
+                          tmp_path / "conductor.log")
+    procs = [conductor, *robots.values()]
+    try:
+        t0 = time.monotonic()
+        wait_for(lambda: all(following_since(traces / f"{n}.csv", t0) for n in names), STARTUP, "every robot to follow")
+        wait_for(lambda: any(float(r[1]) > 2.0 and r[3] == "1" for r in trace_rows(traces / "r0.csv")), 60, "show time 2 s")
+
+        robots["r3"].send_signal(signal.SIGKILL)
+        robots["r3"].wait(10)
+        restart = time.monotonic()
+        robots["r3b"] = robot("r3", env2)
+        procs.append(robots["r3b"])
+        wait_for(lambda: following_since(traces2 / "r3.csv", restart), STARTUP, "the restarted robot to rejoin")
+        rejoined = min(float(r[2]) for r in trace_rows(traces2 / "r3.csv") if r[3] == "1")
+        time.sleep(1.5)
+
+        conductor.send_signal(signal.SIGKILL)
+        conductor.wait(10)
+        lost = time.monotonic()
+        live = [traces / f"{n}.csv" for n in names if n != "r3"] + [traces2 / "r3.csv"]
+        wheels = [Plan.load(pet_path).dof_names.index(w) for w in ("LEFTWHEEL", "RIGHTWHEEL")]
+
+        def idle_wheels_zero(path) -> bool:
+            rows = [r for r in trace_rows(path) if float(r[2]) > lost and r[3] == "0"]
+            return len(rows) > 3 and all(float(rows[-1][4 + w]) == 0.0 for w in wheels)
+
+        wait_for(lambda: all(idle_wheels_zero(p) for p in live), 60, "every robot idle with its wheels at 0")
+    finally:
+        stop(procs)
+    for n, p in robots.items():
+        out = (tmp_path / f"{'r3' if n == 'r3b' else n}-{n == 'r3b'}.log").read_text()
+        if n != "r3":
+            assert p.returncode == 130 and "lost the conductor; idle" in out and "Traceback" not in out, out
+
+    tr = {n: read_trace(traces / f"{n}.csv") for n in names}
+    tr["r3b"] = read_trace(traces2 / "r3.csv")
+    last = max(max(followed(t)) for t in tr.values())
+    ref = render(Plan.load(band_path), duration=(last + 1) / 30, rate=30, scene="band").values
+    for n, t in tr.items():
+        m = followed(t)
+        frames = sorted(m)
+        assert len(frames) > 30, n
+        np.testing.assert_array_equal(t.values[[m[k] for k in frames]], ref[frames], err_msg=n)
+    # the restarted robot came in at the show frame due then: nothing earlier went to its motors
+    first = min(followed(tr["r3b"]))
+    assert first > 30 * 2.0
+    # in phase: its frames leave within a frame period of r0's (a loose bound for a loaded machine)
+    phase = skew([tr["r0"], tr["r3b"]])
+    assert len(phase) > 10 and np.median(phase) < 1 / 30
+    # the killed robot's motor process saw its parent go and stopped the wheels (which had been turning)
+    sim = np.loadtxt(tmp_path / "r3-False.sim.csv", delimiter=",", skiprows=1, usecols=[2 + w for w in wheels])
+    assert np.max(np.abs(sim)) > 0.05 and np.all(sim[-1] == 0.0)
+
+    s = skew([tr[n] for n in names if n != "r3"])
+    p50, p99, mx = percentiles(s)
+    print(f"\n9 robots, 30 Hz, {len(s)} common frames: skew p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms "
+          f"max {mx * 1e3:.3f} ms (loaded machine); r3 rejoined {rejoined - restart:.2f} s after its restart")
