@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["compile.py", "runtime.py", "filterbank.py", "motor.py"]
+ORDER = ["compile.py", "runtime.py", "filterbank.py", "motor.py", "show.py"]
 
 
 def main() -> int:

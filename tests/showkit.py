@@ -71,7 +71,7 @@ def trace_rows(path: Path) -> list[list[str]]:
 
 
 def following_since(path: Path, since: float) -> bool:
-    return any(r[3] == "1" and float(r[2]) >= since for r in trace_rows(path))
+    return any(r[4] == "1" and float(r[2]) >= since for r in trace_rows(path))
 
 
 def stop(procs: list[subprocess.Popen], timeout: float = 30.0) -> list[int]:

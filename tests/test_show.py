@@ -143,7 +143,7 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
     try:
         t0 = time.monotonic()
         wait_for(lambda: all(following_since(traces / f"{n}.csv", t0) for n in names), STARTUP, "every robot to follow")
-        wait_for(lambda: any(float(r[1]) > 2.0 and r[3] == "1" for r in trace_rows(traces / "r0.csv")), 60, "show time 2 s")
+        wait_for(lambda: any(float(r[1]) > 2.0 and r[4] == "1" for r in trace_rows(traces / "r0.csv")), 60, "show time 2 s")
 
         robots["r3"].send_signal(signal.SIGKILL)
         robots["r3"].wait(10)
@@ -151,7 +151,7 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
         robots["r3b"] = robot("r3", env2)
         procs.append(robots["r3b"])
         wait_for(lambda: following_since(traces2 / "r3.csv", restart), STARTUP, "the restarted robot to rejoin")
-        rejoined = min(float(r[2]) for r in trace_rows(traces2 / "r3.csv") if r[3] == "1")
+        rejoined = min(float(r[2]) for r in trace_rows(traces2 / "r3.csv") if r[4] == "1")
         time.sleep(1.5)
 
         conductor.send_signal(signal.SIGKILL)
@@ -161,8 +161,8 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
         wheels = [Plan.load(pet_path).dof_names.index(w) for w in ("LEFTWHEEL", "RIGHTWHEEL")]
 
         def idle_wheels_zero(path) -> bool:
-            rows = [r for r in trace_rows(path) if float(r[2]) > lost and r[3] == "0"]
-            return len(rows) > 3 and all(float(rows[-1][4 + w]) == 0.0 for w in wheels)
+            rows = [r for r in trace_rows(path) if float(r[2]) > lost and r[4] == "0"]
+            return len(rows) > 3 and all(float(rows[-1][5 + w]) == 0.0 for w in wheels)
 
         wait_for(lambda: all(idle_wheels_zero(p) for p in live), 60, "every robot idle with its wheels at 0")
     finally:
@@ -195,3 +195,55 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
     p50, p99, mx = percentiles(s)
     print(f"\n9 robots, 30 Hz, {len(s)} common frames: skew p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms "
           f"max {mx * 1e3:.3f} ms (loaded machine); r3 rejoined {rejoined - restart:.2f} s after its restart")
+
+
+def test_a_robot_with_an_offset_and_drifting_clock_keeps_show_time(plans, tmp_path):
+    """One robot's local clock runs 300 ppm fast and 1234.5 s ahead (in this process);
+    another (a CLI process) has the true clock. Both follow the show: the skewed one
+    estimates the offset, computes the show's frames, and sends them in phase."""
+    from animotion.runtime.motor.process import MotorProcess
+    from animotion.runtime.motor.rig import default_rig
+    from animotion.show.robot import ShowRobot
+
+    pet_path, band_path = plans
+    pet = Plan.load(pet_path)
+    env = loopback_env(DOMAIN + 2, tmp_path)
+    plain = animotion(["run", str(pet_path), "--join", "plain@band", "--duration", "300"], env, tmp_path / "plain.log")
+    conductor = animotion(["show", str(band_path), "--scene", "band", "--name", "band"], env, tmp_path / "conductor.log")
+    t_start = time.monotonic()
+    skewed = lambda: time.monotonic() * (1 + 300e-6) + 1234.5  # noqa: E731
+    said: list[str] = []
+    robot = ShowRobot(pet, "skewed", "band", rate=30, clock=skewed, domain=DOMAIN + 2,
+                      trace=str(tmp_path / "skewed.csv"), say=said.append)
+    offsets = []
+
+    def ended() -> bool:
+        if robot.following and len(offsets) < 10_000:
+            offsets.append(robot.sync.offset(robot.clock()) - (time.monotonic() - robot.clock()))
+        return robot.ended or time.monotonic() - t_start > 200
+    motor = MotorProcess(default_rig(pet), 30)
+    try:
+        motor.start()
+        robot.run(motor, until=ended)
+    finally:
+        motor.stop()
+        stop([plain, conductor])
+    assert robot.ended and any("joined" in m for m in said), said
+    # truth: the conductor's clock is this machine's monotonic one
+    assert np.median(np.abs(offsets)) < 1e-3, np.median(np.abs(offsets))
+    a, b = read_trace(tmp_path / "skewed.csv"), read_trace(tmp_path / "plain.csv")
+    ma = followed(a)
+    ref = render(Plan.load(band_path), duration=(max(ma) + 1) / 30, rate=30, scene="band").values
+    np.testing.assert_array_equal(a.values[[ma[k] for k in sorted(ma)]], ref[sorted(ma)])
+    phase = skew([a, b])
+    assert len(phase) > 30 and np.median(phase) < 1 / 30
+    p50, p99, mx = percentiles(phase)
+    print(f"\nskewed vs true clock: offset error median {np.median(np.abs(offsets)) * 1e6:.0f} µs; frame skew "
+          f"p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms max {mx * 1e3:.3f} ms (loaded machine)")
+
+
+def test_a_bad_robot_name_is_an_error_naming_it(plans, tmp_path):
+    pet_path, _ = plans
+    r = subprocess.run([sys.executable, "-m", "animotion", "run", str(pet_path), "--join", "r-1@band"],
+                       capture_output=True, text=True, timeout=120, env=loopback_env(DOMAIN + 3))
+    assert r.returncode == 1 and "robot name 'r-1' must be letters, digits and _" in r.stderr, r.stderr

@@ -3,6 +3,8 @@ timed commands, command_at, the clock estimator and the skew measurement."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -114,9 +116,49 @@ def test_impossible_samples_are_ignored():
 def test_skew_is_the_spread_of_send_times_per_common_frame():
     def tr(frames, sent, follow):
         n = len(frames)
-        return Trace(np.array(frames), np.array(frames) / 30, np.array(sent), np.array(follow, bool), np.zeros((n, 1)), ["A"])
+        return Trace(np.array(frames), np.array(frames) / 30, np.array(sent), np.full(n, 0.001), np.array(follow, bool),
+                     np.zeros((n, 1)), ["A"])
     a = tr([0, 1, 2, 3], [10.0, 10.1, 10.2, 10.3], [1, 1, 1, 1])
     b = tr([1, 2, 3, 1], [10.102, 10.2, 10.301, 20.0], [1, 1, 0, 1])  # a rejoin: frame 1 again later
     assert followed(b) == {1: 3, 2: 1}
     np.testing.assert_allclose(skew([a, b]), [9.9, 0.0])
     assert percentiles(np.zeros(0))[0] != percentiles(np.zeros(0))[0]  # NaN when empty
+
+
+BLOCK = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] == {name!r}:
+            raise ImportError("{name} is blocked in this test")
+sys.meta_path.insert(0, Block())
+"""
+
+
+def _blocked(name: str, code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", BLOCK.format(name=name) + code], capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_without_cyclonedds_show_and_join_say_install_the_extra(tmp_path, pet):
+    path = tmp_path / "pet.plan"
+    pet.save(path)
+    for args in (["show", str(path), "--scene", "demo"], ["run", str(path), "--join", "band"]):
+        r = _blocked("cyclonedds", f"from animotion.cli import main\nmain({args!r})")
+        assert r.returncode == 1, r.stderr
+        assert "install the `show` extra (pip install 'animotion[show]')" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_robot_joins_without_lark():
+    pytest.importorskip("cyclonedds", reason="the `show` extra (cyclonedds) is not installed")
+    r = _blocked("lark", "import animotion.cli.show, animotion.show.robot, animotion.show.conductor\n"
+                         "assert 'lark' not in sys.modules and 'animotion.compiler' not in sys.modules\nprint('ok')")
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def test_join_with_a_scene_is_a_usage_error(tmp_path, pet):
+    path = tmp_path / "pet.plan"
+    pet.save(path)
+    r = subprocess.run([sys.executable, "-m", "animotion", "run", str(path), "--join", "band", "--scene", "demo"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "--join follows the show's commands" in r.stderr

@@ -66,5 +66,6 @@ class ClockSync:
         return tref, float(np.median(off)), 0.0
 
     def to_local(self, conductor: float, local_now: float) -> float:
-        """The local time at which the conductor's clock reads `conductor`."""
+        """The local time at which the conductor's clock reads `conductor`, using the
+        offset at `local_now` (so ask about times near now: a drift acts between them)."""
         return conductor - self.offset(local_now)

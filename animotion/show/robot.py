@@ -14,6 +14,7 @@ to 0; its motor process keeps its own watchdog throughout.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections import deque
 from typing import Callable, TextIO
@@ -30,7 +31,7 @@ from .clocksync import ClockSync
 from .messages import ENDED, ClockPing, ClockPong, Header, JointState, ShowClock, ShowCommand, String, ros_time
 
 SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling starts
-PING_FAST, PING_SLOW = 0.05, 0.2  # seconds between clock pings before / after the first estimate
+PING_FAST, PING_SLOW = 0.05, 0.1  # seconds between clock pings until the window is half full / after
 JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame above it)
 
 
@@ -65,7 +66,7 @@ class ShowRobot:
         self.base = 0.0  # local time of this runtime's time 0
         self._trace: TextIO | None = open(trace, "w", buffering=1 << 16, encoding="utf-8") if trace else None
         if self._trace:
-            self._trace.write("frame,show_time,monotonic,following," + ",".join(plan.dof_names) + "\n")
+            self._trace.write("frame,show_time,monotonic,late,following," + ",".join(plan.dof_names) + "\n")
 
     def _fresh(self) -> Runtime:
         return Runtime(self.plan, rate=self.rate, seed=self.seed, filter=self.filter)
@@ -92,7 +93,7 @@ class ShowRobot:
         if now >= self.next_ping:
             self.ping_w.write(ClockPing(self.name, self.ping_seq, self.clock()))
             self.ping_seq += 1
-            self.next_ping = now + (PING_SLOW if self.sync.ready else PING_FAST)
+            self.next_ping = now + (PING_SLOW if len(self.sync.samples) >= self.sync.samples.maxlen // 2 else PING_FAST)
 
     def _pong(self, reader) -> None:
         t4 = self.clock()  # on arrival: the frame loop's polling must not count as delay
@@ -136,21 +137,29 @@ class ShowRobot:
     # ------------------------------------------------------------ the loop
     def _sleep_until(self, target: float) -> None:
         while (rem := target - self.clock()) > 0:
-            if rem > SPIN:
-                time.sleep(rem - SPIN)
+            # the last SPIN s polls the clock; sleep(0) still lets the DDS thread stamp a pong
+            time.sleep(rem - SPIN if rem > SPIN else 0)
 
-    def run(self, motor, duration: float | None = None) -> bool:
+    def warm_up(self, busy: Callable[[], bool], step: float = 0.01) -> None:
+        """Keep discovering, pinging and reading the log while `busy()` (the motor process starting)."""
+        while busy():
+            self.poll(self.clock())
+            time.sleep(step)
+
+    def run(self, motor, duration: float | None = None, until: Callable[[], bool] | None = None) -> bool:
         """Feed the (started) motor process, following the show, until `duration` seconds
-        have passed (or Ctrl-C: returns True). However it ends, the motor process is
-        stopped (wheels to 0)."""
+        have passed, `until()` is true, or Ctrl-C (returns True). However it ends, the
+        motor process is stopped (wheels to 0)."""
         self.motor = motor
+        # a pong is stamped on arrival by the DDS thread: let it have the GIL soon (default 5 ms)
+        switch, _ = sys.getswitchinterval(), sys.setswitchinterval(0.0005)
         start = self.clock()
         self.base = start
         interrupted = False
         next_report = start + 1.0
         frames = 0
         try:
-            while duration is None or self.clock() - start < duration:
+            while (duration is None or self.clock() - start < duration) and not (until is not None and until()):
                 now = self.clock()
                 self.poll(now)
                 self.update(now)
@@ -158,12 +167,14 @@ class ShowRobot:
                 due = int(math.floor((now - self.base) * self.rate))
                 while rt.frame < due:  # behind (joining, or a stall): step, don't send, keep the phase
                     rt.step()
-                self._sleep_until(self.base + rt.frame * self.period)
-                frame = rt.step()
+                frame = rt.step()  # computed before its deadline: the send time carries no compute jitter
+                deadline = self.base + (rt.frame - 1) * self.period
+                self._sleep_until(deadline)
                 self.motor.send(frame)
                 frames += 1
                 if self._trace:
-                    self._trace.write(f"{rt.frame - 1},{rt.time:.6f},{time.monotonic():.6f},{int(self.following)},"
+                    sent, late = time.monotonic(), self.clock() - deadline
+                    self._trace.write(f"{rt.frame - 1},{rt.time:.6f},{sent:.6f},{late:.6f},{int(self.following)},"
                                       + ",".join(repr(float(v)) for v in frame) + "\n")
                 if rt.frame % self.joints_every == 0:
                     self.publish_joints(frame)
@@ -174,6 +185,7 @@ class ShowRobot:
             interrupted = True
             self.say("interrupted: stopping the wheels")
         finally:
+            sys.setswitchinterval(switch)
             self.motor.stop()
             for msg in self.motor.events():
                 self.say(f"motor: {msg}")

@@ -14,6 +14,7 @@ class Trace:
     frame: np.ndarray  # [N] frame index (show frame while following)
     show_time: np.ndarray  # [N]
     sent: np.ndarray  # [N] time.monotonic() when handed to the motor process
+    late: np.ndarray  # [N] seconds after its deadline (the robot's own scheduling)
     following: np.ndarray  # [N] bool
     values: np.ndarray  # [N, D]
     dof_names: list[str]
@@ -23,7 +24,7 @@ def read_trace(path: str | Path) -> Trace:
     with open(path, encoding="utf-8") as f:
         header = f.readline().strip().split(",")
     a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return Trace(a[:, 0].astype(int), a[:, 1], a[:, 2], a[:, 3] > 0, a[:, 4:], header[4:])
+    return Trace(a[:, 0].astype(int), a[:, 1], a[:, 2], a[:, 3], a[:, 4] > 0, a[:, 5:], header[5:])
 
 
 def followed(t: Trace, after: float = -np.inf) -> dict[int, int]:
@@ -34,13 +35,16 @@ def followed(t: Trace, after: float = -np.inf) -> dict[int, int]:
     return {int(t.frame[r]): int(r) for r in rows}
 
 
-def skew(traces: list[Trace]) -> np.ndarray:
-    """For each show frame every trace followed: max - min of the send times (seconds)."""
+def skew(traces: list[Trace], *, deadlines: bool = False) -> np.ndarray:
+    """For each show frame every trace followed: max - min of the send times (seconds).
+    With `deadlines`, of the times each robot meant to send it (sent - late): how well
+    the robots' clock estimates agree, without their scheduling."""
     maps = [followed(t) for t in traces]
     common = sorted(set.intersection(*(set(m) for m in maps))) if maps else []
     if not common:
         return np.zeros(0)
-    sent = np.array([[t.sent[m[k]] for k in common] for t, m in zip(traces, maps)])
+    rows = [[m[k] for k in common] for m in maps]
+    sent = np.array([t.sent[r] - (t.late[r] if deadlines else 0.0) for t, r in zip(traces, rows)])
     return sent.max(axis=0) - sent.min(axis=0)
 
 
