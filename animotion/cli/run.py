@@ -29,22 +29,19 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
 
-    if join_show is not None:
-        if behaviour is not None or scene is not None:
-            raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
-        from animotion.cli.show import join
-
-        check_rate(rate, duration, watchdog)
-        plan, _ = load_program(path)
-        rig = resolve_rig(plan, rig_path, driver, port, log_path)
-        if join(plan, join_show, rig, rate=rate, seed=seed, filter_name=filter_name, watchdog=watchdog, duration=duration):
-            exit_with(130)
-        return
-    if (behaviour is None) == (scene is None):
+    if join_show is not None and (behaviour is not None or scene is not None):
+        raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
+    if join_show is None and (behaviour is None) == (scene is None):
         raise click.UsageError("give exactly one of --behaviour NAME or --scene NAME")
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
+    if join_show is not None:  # a show says what to do: animotion/show/, docs/ros2.md
+        from animotion.cli.show import join
+
+        if join(plan, join_show, rig, rate=rate, seed=seed, filter_name=filter_name, watchdog=watchdog, duration=duration):
+            exit_with(130)
+        return
     runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name)
     motor = MotorProcess(rig, rate, watchdog=watchdog)
     motor.start()  # DriverError (e.g. a missing port) is reported by run_guarded

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+import threading
 from pathlib import Path
 
 import click
@@ -93,7 +94,24 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     follower_kw = dict(rate=rate, seed=seed, filter=filter_name, trace=trace, say=say)
     follower = ShowRobot(plan, robot, show, **follower_kw)  # DDS first: the motor's watchdog starts with the motor
     motor = MotorProcess(rig, rate, watchdog=watchdog)
-    motor.start()  # DriverError (e.g. a missing port) is reported by run_guarded
+    failed: list[BaseException] = []
+
+    def start() -> None:
+        try:
+            motor.start()
+        except BaseException as e:  # DriverError (e.g. a missing port): reported by run_guarded, below
+            failed.append(e)
+
+    starting = threading.Thread(target=start, name="motor-start", daemon=True)
+    starting.start()
+    try:
+        follower.warm_up(starting.is_alive)  # clock sync and the log arrive while the motor process starts
+    except KeyboardInterrupt:
+        starting.join()
+        motor.stop()
+        return True
+    if failed:
+        raise failed[0]
     where = f" on {rig.port}" if rig.port else ""
     click.echo(f"robot {robot} joining show {show} on {rig.driver}{where} at {rate:g} Hz"
                + (f" for {duration:g} s" if duration is not None else "") + "  (Ctrl-C stops)")

@@ -75,6 +75,9 @@ class ShowRobot:
     def poll(self, now: float) -> None:
         for s in dds.valid(self.clock_r.take(16)):
             if s.session != self.session:
+                if self.following:  # a new conductor before the old one was missed: its log is not ours
+                    self.following = False
+                    self.idle()
                 self.session, self.epoch, self.ended = s.session, s.epoch, False
                 self.sync.reset()  # a new conductor may run on another clock
                 self.logs = {s.session: self.logs.get(s.session, {})}
