@@ -124,7 +124,8 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
     """10 robots (sim driver, 30 Hz) follow one show. Their frames equal the show's
     offline render at every show frame; robot r3 is killed (-9) mid-show and
     restarted: it catches up in phase without replaying the past on its motors;
-    then the conductor is killed (-9): every robot goes idle, wheels at 0."""
+    then the conductor is killed (-9): every robot goes idle, wheels at 0; and
+    when a conductor comes back, they all rejoin."""
     pet_path, band_path = plans
     traces, traces2 = tmp_path / "traces", tmp_path / "traces2"
     traces.mkdir()
@@ -165,12 +166,19 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
             return len(rows) > 3 and all(float(rows[-1][5 + w]) == 0.0 for w in wheels)
 
         wait_for(lambda: all(idle_wheels_zero(p) for p in live), 60, "every robot idle with its wheels at 0")
+
+        # the conductor returns (a new session): every robot rejoins
+        back = time.monotonic()
+        procs.append(animotion(["show", str(band_path), "--scene", "band", "--name", "band", "--duration", "300"], env,
+                               tmp_path / "conductor2.log"))
+        wait_for(lambda: all(following_since(p, back) for p in live), STARTUP, "every robot to rejoin the new show")
     finally:
         stop(procs)
     for n, p in robots.items():
         out = (tmp_path / f"{'r3' if n == 'r3b' else n}-{n == 'r3b'}.log").read_text()
         if n != "r3":
             assert p.returncode == 130 and "lost the conductor; idle" in out and "Traceback" not in out, out
+            assert out.count("joined at show time") == 2, out
 
     tr = {n: read_trace(traces / f"{n}.csv") for n in names}
     tr["r3b"] = read_trace(traces2 / "r3.csv")
@@ -182,8 +190,8 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
         assert len(frames) > 30, n
         np.testing.assert_array_equal(t.values[[m[k] for k in frames]], ref[frames], err_msg=n)
     # the restarted robot came in at the show frame due then: nothing earlier went to its motors
-    first = min(followed(tr["r3b"]))
-    assert first > 30 * 2.0
+    r3b = tr["r3b"]
+    assert r3b.frame[np.flatnonzero(r3b.following)[0]] > 30 * 2.0  # its first show frame: show time > 2 s
     # in phase: its frames leave within a frame period of r0's (a loose bound for a loaded machine)
     phase = skew([tr["r0"], tr["r3b"]])
     assert len(phase) > 10 and np.median(phase) < 1 / 30
