@@ -90,9 +90,9 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     check_name(show, "show name")
     trace_dir = os.environ.get(TRACE_ENV)
     trace = str(Path(trace_dir) / f"{robot}.csv") if trace_dir else None
-    say = lambda m: click.echo(m, err=True)  # noqa: E731
-    follower_kw = dict(rate=rate, seed=seed, filter=filter_name, trace=trace, say=say)
-    follower = ShowRobot(plan, robot, show, **follower_kw)  # DDS first: the motor's watchdog starts with the motor
+    # DDS first: the motor's watchdog starts with the motor
+    follower = ShowRobot(plan, robot, show, rate=rate, seed=seed, filter=filter_name, trace=trace,
+                         say=lambda m: click.echo(m, err=True))
     motor = MotorProcess(rig, rate, watchdog=watchdog)
     failed: list[BaseException] = []
 

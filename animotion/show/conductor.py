@@ -4,6 +4,7 @@ ahead so every robot applies them at the same show time)."""
 from __future__ import annotations
 
 import random
+import sys
 import time
 from typing import Callable
 
@@ -77,6 +78,8 @@ class Conductor:
         """Conduct until the scene is done (or `duration` s of show time); Ctrl-C raises KeyboardInterrupt."""
         next_tick = self.clock()
         next_report = 1.0
+        # pings are stamped on the DDS thread: let it have the GIL soon (default 5 ms)
+        switch, _ = sys.getswitchinterval(), sys.setswitchinterval(0.0005)
         try:
             while True:
                 self.poll()
@@ -94,6 +97,7 @@ class Conductor:
                         break
                 time.sleep(0.002)
         finally:
+            sys.setswitchinterval(switch)
             self.finish()
 
     def finish(self) -> None:
