@@ -193,13 +193,13 @@ def test_ten_robots_one_show_kill9_restart_and_losing_the_conductor(plans, tmp_p
     r3b = tr["r3b"]
     assert r3b.frame[np.flatnonzero(r3b.following)[0]] > 30 * 2.0  # its first show frame: show time > 2 s
     # in phase: its frames leave within a frame period of r0's (a loose bound for a loaded machine)
-    phase = skew([tr["r0"], tr["r3b"]])
+    phase = skew([tr["r0"], tr["r3b"]], before=lost)
     assert len(phase) > 10 and np.median(phase) < 1 / 30
     # the killed robot's motor process saw its parent go and stopped the wheels (which had been turning)
     sim = np.loadtxt(tmp_path / "r3-False.sim.csv", delimiter=",", skiprows=1, usecols=[2 + w for w in wheels])
     assert np.max(np.abs(sim)) > 0.05 and np.all(sim[-1] == 0.0)
 
-    s = skew([tr[n] for n in names if n != "r3"])
+    s = skew([tr[n] for n in names if n != "r3"], before=lost)
     p50, p99, mx = percentiles(s)
     print(f"\n9 robots, 30 Hz, {len(s)} common frames: skew p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms "
           f"max {mx * 1e3:.3f} ms (loaded machine); r3 rejoined {rejoined - restart:.2f} s after its restart")
@@ -255,3 +255,52 @@ def test_a_bad_robot_name_is_an_error_naming_it(plans, tmp_path):
     r = subprocess.run([sys.executable, "-m", "animotion", "run", str(pet_path), "--join", "r-1@band"],
                        capture_output=True, text=True, timeout=120, env=loopback_env(DOMAIN + 3))
     assert r.returncode == 1 and "robot name 'r-1' must be letters, digits and _" in r.stderr, r.stderr
+
+
+def test_a_live_command_to_the_show_reaches_the_log_and_every_robot_at_its_show_time(plans, tmp_path):
+    """A ROS 2 String on /animotion/<show>/command goes through the conductor: logged
+    with a show time `lead` ahead, applied by the robot at exactly that time; Ctrl-C
+    on the conductor ends the show (130) and the robot goes idle."""
+    from animotion.runtime import commands as C
+    from animotion.show import dds
+    from animotion.show.messages import ShowCommand
+
+    pet_path, _ = plans
+    pet = Plan.load(pet_path)
+    env = loopback_env(DOMAIN + 3, tmp_path)
+    robot = animotion(["run", str(pet_path), "--join", "solo@live", "--duration", "300"], env, tmp_path / "solo.log")
+    # a lead well above the default: a loaded machine may take longer than 0.1 s to deliver it
+    conductor = animotion(["show", str(pet_path), "--name", "live", "--lead", "0.3"], env, tmp_path / "conductor.log")
+    try:
+        dp = DomainParticipant(DOMAIN + 3)
+        writer = DataWriter(dp, Topic(dp, "rt/animotion/live/command", RosString), qos=ROS_DEFAULT)
+        log_r = DataReader(dp, Topic(dp, "rt/animotion/live/commands", ShowCommand), qos=dds.LOG_QOS)
+        t0 = time.monotonic()
+        wait_for(lambda: following_since(tmp_path / "solo.csv", t0), STARTUP, "the robot to follow")
+        wait_for(lambda: writer.get_publication_matched_status().current_count > 0
+                 and log_r.get_subscription_matched_status().current_count > 0, 60, "the conductor's topics")
+        writer.write(RosString('{"select": "HAPPY"}'))  # once: each write is a command in the log
+        logged: list = []
+
+        def in_log() -> bool:
+            logged.extend(s for s in log_r.take(16) if isinstance(s, ShowCommand))
+            return bool(logged)
+
+        wait_for(in_log, 60, "the command in the show's log")
+        (entry,) = logged
+        assert (entry.seq, entry.command) == (0, '{"select": "HAPPY"}')
+        wait_for(lambda: any(float(r[1]) > entry.time + 1.0 and r[4] == "1" for r in trace_rows(tmp_path / "solo.csv")),
+                 60, "a second of the robot after the command")
+        conductor.send_signal(signal.SIGINT)
+        assert conductor.wait(30) == 130
+        wait_for(lambda: "ended; idle" in (tmp_path / "solo.log").read_text(), 30, "the robot to go idle")
+    finally:
+        stop([robot, conductor])
+    ref = Runtime(pet, rate=30)
+    ref.command_at(C.Select("HAPPY"), entry.time)
+    t = read_trace(tmp_path / "solo.csv")
+    m = followed(t)
+    frames = sorted(m)
+    want = ref.render_frames(max(frames) + 1).values
+    np.testing.assert_array_equal(t.values[[m[k] for k in frames]], want[frames], err_msg=(tmp_path / "solo.log").read_text())
+    assert frames[-1] / 30 > entry.time + 1.0 and not np.allclose(want[frames[0]], want[frames[-1]])

@@ -122,6 +122,7 @@ def test_skew_is_the_spread_of_send_times_per_common_frame():
     b = tr([1, 2, 3, 1], [10.102, 10.2, 10.301, 20.0], [1, 1, 0, 1])  # a rejoin: frame 1 again later
     assert followed(b) == {1: 3, 2: 1}
     np.testing.assert_allclose(skew([a, b]), [9.9, 0.0])
+    np.testing.assert_allclose(skew([a, b], before=15.0), [0.002, 0.0])  # the first stretch only
     assert percentiles(np.zeros(0))[0] != percentiles(np.zeros(0))[0]  # NaN when empty
 
 

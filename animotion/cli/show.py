@@ -40,7 +40,7 @@ def _default_name(text: str) -> str:
 @click.option("--scene", metavar="NAME", help="Play this scene (default: only live commands).")
 @click.option("--name", "show_name", metavar="SHOW", help="The show's name robots --join (default: the file's stem).")
 @click.option("--duration", type=float, metavar="SEC", help="Stop after this much show time (default: scene end or Ctrl-C).")
-@click.option("--lead", type=float, default=0.05, show_default=True, metavar="SEC",
+@click.option("--lead", type=float, default=0.1, show_default=True, metavar="SEC",
               help="Live commands act this long after they arrive, so every robot applies them at the same show time.")
 @click.option("--start", "start_lead", type=float, default=1.0, show_default=True, metavar="SEC",
               help="Seconds from now to show time 0.")

@@ -102,13 +102,16 @@ def valid(samples: list) -> list:
 
 def loopback_config(max_participants: int = 40) -> str:
     """A CYCLONEDDS_URI value that keeps DDS on this machine: the loopback
-    interface, no multicast, unicast discovery of 127.0.0.1 (tests and benchmarks)."""
+    interface, no multicast, unicast discovery of 127.0.0.1 (tests and benchmarks).
+    Without multicast a participant that starts while another is starting may
+    only be found at the next spontaneous announcement: every 1 s, not Cyclone's 30 s."""
     return (
         "<CycloneDDS><Domain id=\"any\"><General>"
         "<Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
         "<AllowMulticast>false</AllowMulticast></General>"
         "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
         f"<MaxAutoParticipantIndex>{max_participants}</MaxAutoParticipantIndex>"
+        "<SPDPInterval>1s</SPDPInterval>"
         "<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery>"
         "</Domain></CycloneDDS>"
     )

@@ -88,6 +88,9 @@ class ShowRobot:
             if c.seq not in entry:
                 entry[c.seq] = (c.time, c.command)
                 if self.following and c.session == self.session:
+                    if c.time < self.runtime.time:  # frames after its time are already out: they differ
+                        self.say(f"show {self.show}: command {c.seq} came {(self.runtime.time - c.time) * 1e3:.0f} ms"
+                                 " after its show time (a longer `animotion show --lead` avoids that)")
                     log.apply(self.runtime, [(c.time, c.command)], self.say)
         while self._pongs:
             self.sync.add(*self._pongs.popleft())

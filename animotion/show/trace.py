@@ -27,19 +27,20 @@ def read_trace(path: str | Path) -> Trace:
     return Trace(a[:, 0].astype(int), a[:, 1], a[:, 2], a[:, 3], a[:, 4] > 0, a[:, 5:], header[5:])
 
 
-def followed(t: Trace, after: float = -np.inf) -> dict[int, int]:
+def followed(t: Trace, after: float = -np.inf, before: float = np.inf) -> dict[int, int]:
     """Show frame -> row, for the frames sent while following (the last stretch
-    wins: a rejoin restarts the show frames' rows). Rows sent before monotonic
-    time `after` are left out."""
-    rows = np.flatnonzero(t.following & (t.sent >= after))
+    wins: a rejoin restarts the show frames' rows). Only rows sent in monotonic
+    time [after, before) count."""
+    rows = np.flatnonzero(t.following & (t.sent >= after) & (t.sent < before))
     return {int(t.frame[r]): int(r) for r in rows}
 
 
-def skew(traces: list[Trace], *, deadlines: bool = False) -> np.ndarray:
+def skew(traces: list[Trace], *, deadlines: bool = False, before: float = np.inf) -> np.ndarray:
     """For each show frame every trace followed: max - min of the send times (seconds).
     With `deadlines`, of the times each robot meant to send it (sent - late): how well
-    the robots' clock estimates agree, without their scheduling."""
-    maps = [followed(t) for t in traces]
+    the robots' clock estimates agree, without their scheduling. Only frames sent
+    before monotonic time `before` count (one show, when a conductor came back)."""
+    maps = [followed(t, before=before) for t in traces]
     common = sorted(set.intersection(*(set(m) for m in maps))) if maps else []
     if not common:
         return np.zeros(0)
