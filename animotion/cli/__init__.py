@@ -23,6 +23,7 @@ COMMANDS = {
     "preview": "preview",
     "demo": "demo",
     "export": "export",
+    "show": "show",
 }
 
 

@@ -22,20 +22,29 @@ from animotion.cli.live import check_rate, live_loop, motor_options, resolve_rig
 @click.option("--duration", type=float, metavar="SEC", help="Stop after this many seconds (default: scene end or Ctrl-C).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--filter", "filter_name", metavar="NAME", help="Global motion filter.")
+@click.option("--join", "join_show", metavar="[NAME@]SHOW", help="Follow the show SHOW (`animotion show`) over DDS as robot NAME.")
 def command(path: str, behaviour: str | None, scene: str | None, driver: str | None, port: str | None,
             rig_path: str | None, watchdog: float | None, log_path: str | None, rate: float,
-            duration: float | None, seed: int, filter_name: str | None) -> None:
+            duration: float | None, seed: int, filter_name: str | None, join_show: str | None) -> None:
     """Run a behaviour or a scene live on a robot (the simulated one by default), from its idle behaviour."""
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
 
+    if join_show is not None and (behaviour is not None or scene is not None):
+        raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
     if behaviour is not None and scene is not None:
         raise click.UsageError("give at most one of --behaviour NAME or --scene NAME")
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
-    if behaviour is None and scene is None and plan.idle_behaviour < 0:
+    if join_show is None and behaviour is None and scene is None and plan.idle_behaviour < 0:
         raise click.UsageError(f"{plan.robot or 'the robot'} names no `idle` behaviour: give --behaviour NAME or --scene NAME")
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
+    if join_show is not None:  # a show says what to do: animotion/show/, docs/ros2.md
+        from animotion.cli.show import join
+
+        if join(plan, join_show, rig, rate=rate, seed=seed, filter_name=filter_name, watchdog=watchdog, duration=duration):
+            exit_with(130)
+        return
     runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name, idle=True)
     runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
     motor = MotorProcess(rig, rate, watchdog=watchdog)
