@@ -8,8 +8,8 @@ count the clock announces), applies it to a fresh Runtime and steps it, without
 sending, up to the frame due now: it comes in in phase and its motors never
 replay the past. A robot that loses the conductor (liveliness lost, or no clock
 sample for `dds.LEASE` s, or the show ended) goes idle on its own timeline: all
-behaviours released (rest pose) and the drive inputs stopped, so the wheels come
-to 0; its motor process keeps its own watchdog throughout.
+behaviours released, the robot's `idle` behaviour selected (rest pose where it
+names none) and the drive inputs stopped, so the wheels come to 0; its motor process keeps its own watchdog throughout.
 """
 from __future__ import annotations
 
@@ -135,8 +135,8 @@ class ShowRobot:
                  f" (clock offset {self.sync.offset(self.clock()):+.6f} s, round trip {self.sync.delay * 1e3:.2f} ms)")
 
     def idle(self) -> None:
-        """Rest pose and wheels stopping, from the last frame on."""
-        self.runtime.command(C.Rest())
+        """The robot's own idle behaviour (rest where it names none), wheels stopping, from the last frame on."""
+        self.runtime.command(C.Reset())
         if {"drive.forward", "drive.turn"} <= set(self.plan.input_names):
             self.runtime.command(C.Stop())
 
