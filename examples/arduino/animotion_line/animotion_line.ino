@@ -5,6 +5,11 @@
 // pulse width in microseconds), channels 8 and 9 drive the two wheel motors
 // through an H-bridge (value = signed PWM, -255..255). Edit the pin tables for
 // your board. If no frame arrives for WATCHDOG_MS, the wheels stop.
+//
+// Pins for an Uno (the same as examples/arduino/animotion_pet): Servo.h takes
+// Timer1, which disables analogWrite (PWM) on pins 9 and 10 whether or not a
+// servo is on them, so the wheels' PWM is on pins 5 and 6 (Timer0) and the
+// servos use 9 and 10 among others.
 
 #include <Servo.h>
 
@@ -12,12 +17,12 @@ const long BAUD = 115200;
 const unsigned long WATCHDOG_MS = 250;
 
 const uint8_t N_SERVOS = 8;
-const uint8_t SERVO_PINS[N_SERVOS] = {2, 3, 4, 5, 6, 7, 8, 12};
+const uint8_t SERVO_PINS[N_SERVOS] = {2, 3, 4, 7, 8, 9, 10, 12};
 Servo servos[N_SERVOS];
 bool attached[N_SERVOS];
 
 // wheel channel 8 and 9: PWM pin, direction pin
-const uint8_t WHEEL_PWM[2] = {9, 10};
+const uint8_t WHEEL_PWM[2] = {5, 6};  // not 9 or 10: Servo.h takes Timer1
 const uint8_t WHEEL_DIR[2] = {A0, A1};
 
 char line[160];
