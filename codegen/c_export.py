@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from animotion.files import atomic_path
+from animotion.runtime.bounds import DRIVE_REARM, TRIGGER_PERIOD
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.timeline import DEFAULT_TEMPO_WARP
@@ -205,6 +206,8 @@ def _header(plan: Plan, tempo: bool) -> str:
         "void anim_set_input(int input, float value);   /* gaze.x, drive.forward, … */",
         "#if ANIM_TEMPO", "void anim_set_tempo(int action, float multiplier);", "#endif",
         "#if ANIM_N_DRIVES", "float anim_drive(int drive);                   /* level in [0, 1] now */", "#endif",
+        "#ifdef ANIM_URGE_HOOK  /* -DANIM_URGE_HOOK=fn: fn(drive, t) is called as a drive fires its urge at t */",
+        "void ANIM_URGE_HOOK(int drive, float t);", "#endif",
         "/* the frame at time t (seconds, never decreasing); commands act at the last step's t */",
         "void anim_step(float t, float out[]);",
         "#ifdef __cplusplus", "}", "#endif", f"#endif /* {guard} */", "",
@@ -257,6 +260,8 @@ def _prelude(plan: Plan) -> str:
         f"#define ANIM_NOISE_PERIOD {PERIOD}u",
         f"#define ANIM_NREG {max(int(plan.prog_nreg.max(initial=1)), 1)}",
         f"#define ANIM_TEMPO_WARP {c_float(DEFAULT_TEMPO_WARP)}",
+        f"#define ANIM_TRIGGER_PERIOD {c_float(TRIGGER_PERIOD)}  /* s of local time: a trigger's events repeat after about this */",
+        f"#define ANIM_DRIVE_REARM {c_float(DRIVE_REARM)}  /* a drive that fired fires again once below 1 − this */",
         "",
     ])
 
@@ -266,7 +271,7 @@ def state_bytes(plan: Plan, *, tempo: bool = True) -> int:
     B, I, K, G, N, A = (plan.n_behaviours, len(plan.input_names), len(plan.noise_names), len(plan.trig_rate),
                         len(plan.drive_names), plan.n_actions)
     channel = 5 * 4
-    return 4 + 2 * B * channel + I * channel + K * (8 + 10) + G * (8 + 4 + 4 * 4) + N * 3 * 4 + (A * (8 + channel) if tempo else 0)
+    return 4 + 2 * B * channel + I * channel + K * (8 + 10) + G * (8 + 4 + 6 * 4) + N * (3 * 4 + 1) + (A * (8 + channel) if tempo else 0)
 
 
 def stack_bytes(plan: Plan) -> int:

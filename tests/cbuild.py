@@ -7,6 +7,9 @@ Script lines (one per frame or command, applied in order):
     select B LEVEL    anim_select_level
     release B | rest | input I V | tempo A X
     time N T          N steps at times T, T + 1/30 … print nothing; then the mean µs per step
+
+As a drive fires its urge (the library's ANIM_URGE_HOOK), the harness prints
+`urge K T`: the drive and the time, between the frames.
 """
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ HARNESS = r"""
 #include <string.h>
 #include <time.h>
 #include "anim.h"
+void harness_urge(int drive, float t) { printf("urge %d %.9g\n", drive, (double)t); }
 int main(int argc, char **argv) {
     float out[ANIM_N_DOFS > 0 ? ANIM_N_DOFS : 1];
     char cmd[32];
@@ -60,7 +64,8 @@ int main(int argc, char **argv) {
 """
 HARNESS = HARNESS.replace("#include <time.h>", "#include <time.h>\n#include <stdlib.h>")
 
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-D_POSIX_C_SOURCE=199309L"]
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-D_POSIX_C_SOURCE=199309L",
+          "-DANIM_URGE_HOOK=harness_urge"]
 
 
 def compiler() -> str | None:
@@ -88,10 +93,18 @@ def run_host(exe: Path, script: list[str], seed: int = 0) -> list[str]:
     return res.stdout.splitlines()
 
 
+def _frames(lines: list[str]) -> np.ndarray:
+    rows = [[float(v) for v in line.split()] for line in lines if not line.startswith("urge ")]
+    return np.array(rows, dtype=np.float64)
+
+
+def _urges(lines: list[str]) -> list[tuple[int, float]]:
+    return [(int(k), float(t)) for _, k, t in (line.split() for line in lines if line.startswith("urge "))]
+
+
 def frames(exe: Path, script: list[str], seed: int = 0) -> np.ndarray:
     """The frames a script's `step` lines print, as [N, D]."""
-    rows = [[float(v) for v in line.split()] for line in run_host(exe, script, seed)]
-    return np.array(rows, dtype=np.float64)
+    return _frames(run_host(exe, script, seed))
 
 
 # ---------------------------------------------------------------- the Python side
@@ -112,6 +125,12 @@ def compare(plan: Plan, exe: Path, commands: dict[int, list[tuple]], n: int, rat
     """(C frames, Runtime.render frames clipped to the limits) for n frames, with
     commands[k] = [(kind, target, value), …] issued right after frame k (so at its time).
     kind: "select" (value = level), "release", "rest", "input", "tempo"."""
+    c, py, _, _ = compare_urges(plan, exe, commands, n, rate, seed)
+    return c, py
+
+
+def compare_urges(plan: Plan, exe: Path, commands: dict[int, list[tuple]], n: int, rate: float = 30.0, seed: int = 0):
+    """`compare`, and the drives' firings on each side: [(drive, time), …] in C and in Python."""
     from animotion.runtime.engine import Runtime
     from animotion.runtime.plan import EV_RELEASE, EV_REST, EV_SELECT, EV_SET, EV_TEMPO
     from animotion.runtime.timeline import Event
@@ -127,9 +146,10 @@ def compare(plan: Plan, exe: Path, commands: dict[int, list[tuple]], n: int, rat
         for kind, target, value in commands.get(k, []):
             script.append(" ".join(str(v) for v in (kind, target, value) if v is not None))
             rt.timeline.insert(Event(t, kinds[kind], -1 if target is None else target, 0.0 if value is None else value))
-    c = frames(exe, script, seed)
+    lines = run_host(exe, script, seed)
     py = np.clip(rt.render_frames(n, with_activations=False).values, plan.dof_lo, plan.dof_hi)
-    return c, py
+    py_urges = [(int(e.b), e.time) for e in rt.timeline.events if e.derived and e.time <= (n - 1) / rate]
+    return _frames(lines), py, _urges(lines), py_urges
 
 
 def worst(plan: Plan, c: np.ndarray, py: np.ndarray) -> tuple[float, int, int]:

@@ -15,8 +15,10 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from animotion.codegen.c_export import export_c, state_bytes
 from animotion.codegen.c_ops import C_FORMS, missing_forms
 from animotion.compiler import build
+from animotion.runtime.bounds import DRIVE_REARM, TRIGGER_PERIOD
 from animotion.runtime.ops import OPS
-from cbuild import build_host, compare, compiler, frames, worst
+from animotion.runtime.trigger import TriggerEvents
+from cbuild import build_host, compare, compare_urges, compiler, frames, worst
 from planbuild import PlanBuilder
 from test_motor_limits import rigs
 from test_safety_end_to_end import plans_for
@@ -95,6 +97,142 @@ def test_a_drive_fires_its_urge_in_c_at_the_python_time(tmp_path):
     rt = Runtime(unfiltered(plan), rate=30, behaviour="CALM")
     rt.render_frames(n)
     assert any(e.derived for e in rt.timeline.events)  # the urge did fire inside the run
+
+
+# ---------------------------------------------------------------- drives at their edges
+HELD = """
+robot r {
+    dof X absolute rest 0.5
+    dof Y absolute rest 0.5
+}
+action UP { (X, 0.2, 0.9, rsin(t / 2)) }
+action SIDE { (Y, 0.1, 0.9, rcos(t / 3)) }
+behaviour IDLE group mood rise 0.5 s { [SIDE, 1.0] }
+behaviour EAGER group mood rise 0.4 s { [UP, 1.0] }
+behaviour REST rise 0.5 s { [SIDE, 0.5] }
+drive ITCH rate 0.25 /s urge EAGER sated by REST
+"""
+
+TURNS = """
+robot r {
+    dof X absolute rest 0.5
+    dof Y absolute rest 0.5
+}
+action UP { (X, 0.2, 0.9, rsin(t / 2)) }
+action SIDE { (Y, 0.1, 0.9, rcos(t / 3)) }
+behaviour PLAY group mood rise 0.3 s { [UP, 1.0] }
+behaviour NAP group mood rise 0.3 s { [SIDE, 1.0] }
+drive FUN rate 0.5 /s decay DECAY /s urge PLAY
+drive SLEEP rate 0.2 /s decay 1 /s urge NAP start 0.5
+"""
+
+# by hand: (drive, time) of each firing, from the rates (each level is linear between firings)
+TURNS_BY_HAND = {
+    # FUN (0 → 1 in 2 s) fires PLAY; SLEEP (0.5 → 1 in 2.5 s) fires NAP, FUN has fallen to 0.8: re-armed,
+    # back at 1 at 2.9 s; SLEEP has fallen to 0.6 (re-armed), back at 1 at 4.9 s; FUN fell to 0.2, up at 6.5 s …
+    "0.4": [(0, 2.0), (1, 2.5), (0, 2.9), (1, 4.9), (0, 6.5), (1, 11.5), (0, 13.5), (1, 18.5), (0, 20.5), (1, 25.5),
+            (0, 27.5)],
+    # FUN has fallen only to 0.995 when SLEEP fires: not re-armed, it stays quiet at 1, and SLEEP is sated by NAP
+    "0.01": [(0, 2.0), (1, 2.5)],
+}
+
+
+def _urge_run(tmp_path, source: str, cmds, n: int, capsys, label: str):
+    path = tmp_path / "drives.act"
+    path.write_text(source)
+    plan = build(str(path)).plan
+    exe = build_host(plan, tmp_path / "c")
+    c, py, c_urges, py_urges = compare_urges(plan, exe, cmds, n)
+    err = worst(plan, c, py)[0]
+    assert [k for k, _ in c_urges] == [k for k, _ in py_urges], (c_urges, py_urges)
+    dt = max((abs(a - b) for (_, a), (_, b) in zip(c_urges, py_urges)), default=0.0)
+    with capsys.disabled():
+        print(f"\n{label}: {len(py_urges)} firings, worst |C - Python| firing time {dt:.1e} s, frames {err:.2e} of range")
+    assert dt <= 1e-4
+    assert err <= TOLERANCE
+    return plan, py_urges
+
+
+def test_a_drive_held_at_1_by_its_urge_fires_once_in_c_as_in_python(tmp_path, capsys):
+    """ITCH's urge EAGER does not sate it: it fires at 4 s and stays at 1, quiet, so the
+    IDLE selected at 6 s stays; REST (10 s … 12 s) brings it to 0.5, re-arming it; it fires at 14 s."""
+    b = ["IDLE", "EAGER", "REST"].index
+    cmds = {-1: [("select", b("IDLE"), 1.0)], 180: [("select", b("IDLE"), 1.0)], 300: [("select", b("REST"), 1.0)],
+            360: [("release", b("REST"), None)]}
+    plan, urges = _urge_run(tmp_path, HELD, cmds, 20 * 30, capsys, "drive held at 1")
+    assert [(k, round(t, 9)) for k, t in urges] == [(0, 4.0), (0, 14.0)]
+
+
+@pytest.mark.parametrize("decay", ["0.4", "0.01"])
+def test_two_drives_taking_turns_in_one_group_fire_at_the_python_times(tmp_path, capsys, decay):
+    _, urges = _urge_run(tmp_path, TURNS.replace("DECAY", decay), {}, 30 * 30, capsys, f"drives taking turns, decay {decay}")
+    assert [(k, round(t, 9)) for k, t in urges] == TURNS_BY_HAND[decay]
+    assert 1.0 - DRIVE_REARM == 0.95  # what the hand computation above assumes
+
+
+# ---------------------------------------------------------------- a trigger across its cycle's seam
+def _seam_plan(tempo: float, offset: float, rate: float, gap: float, length: float):
+    b = PlanBuilder()
+    g = b.trigger(("rsin", ("mul", "t", 0.5)), rate=rate, gap=gap, length=length, seed=3)
+    b.dof("SEAM", lo=0.0, hi=1.0)
+    b.dof("EARLY", lo=0.0, hi=1.0)  # local time below 0 for the first 2 s: the shape holds its start
+    b.action("A", {"SEAM": (0.0, 1.0, ("trigger", g, ("add", "t", offset))),
+                   "EARLY": (0.0, 1.0, ("trigger", g, ("sub", "t", 2.0)))}, tempo=tempo)
+    b.behaviour("ON", {"A": 1.0}, rise=0.01)
+    return b.build()
+
+
+@pytest.mark.parametrize("how", ["offset", "tempo"])
+def test_a_trigger_repeats_across_its_cycle_seam_in_c_as_in_python(tmp_path, capsys, how):
+    """Local time past TRIGGER_PERIOD: the events start over after one cycle (the
+    cycle ends length + gap after the first start past the period), in C as in Python."""
+    seed, rate = 7, 30.0
+    # events long enough for a float's step at an hour (0.24 ms) to stay below 1e-4 of the range
+    params = {"offset": dict(rate=0.5, gap=0.5, length=4.0), "tempo": dict(rate=0.05, gap=5.0, length=20.0)}[how]
+    events = TriggerEvents(params["rate"], params["gap"], params["length"], seed, 3)
+    events.starts_until(2 * TRIGGER_PERIOD)
+    cycle = events.cycle
+    assert TRIGGER_PERIOD < cycle < TRIGGER_PERIOD + 200
+    if how == "offset":  # tempo 1, local time = t + an offset (a whole number: exact in a float): 30 s around the seam
+        tempo, offset, n = 1.0, float(np.floor(cycle - 15.0)), 30 * 30
+    else:  # a high tempo reaches the seam at 7.3 s of wall time
+        tempo, offset = 500.0, 0.0
+        n = int((cycle / tempo + 1.5) * rate)
+    plan = _seam_plan(tempo, offset, **params)
+    exe = build_host(plan, tmp_path)
+    c, py = compare(plan, exe, {-1: [("select", 0, 1.0)]}, n, rate=rate, seed=seed)
+    local = tempo * np.arange(n) / rate + offset
+    after = local >= cycle
+    assert after.any() and (~after).any()  # the run crosses the seam
+    seam = plan.dof_names.index("SEAM")
+    inside = py[:, seam] > 0.5 + 1e-6  # frames inside an event, where the shape moves
+    assert inside[after].any() and inside[~after].any()
+    # after the seam the events are the first cycle's again, `cycle` s later: rsin(u / 2) of their phase
+    first = 0.5 + 0.5 * np.sin(np.pi * events.phase(local[after] - cycle))
+    assert np.abs(py[after, seam] - first).max() < 1e-9
+    assert np.abs(c[after, seam] - first).max() <= TOLERANCE
+    err, k, d = worst(plan, c, py)
+    with capsys.disabled():
+        print(f"\ntrigger across its seam ({how}, cycle {cycle:.3f} s): worst |C - Python| = {err:.2e} of range "
+              f"(frame {k}, {plan.dof_names[d]}, local time {local[k]:.3f} s)")
+    assert err <= TOLERANCE
+    early = plan.dof_names.index("EARLY")
+    held = np.arange(n) / rate * tempo < 2.0
+    assert np.all(c[held, early] == np.float32(0.5)) and held.any()  # rsin(0): the shape's start
+
+
+def test_the_bounds_come_from_runtime_bounds_not_from_the_c():
+    """TRIGGER_PERIOD and DRIVE_REARM are emitted from runtime/bounds.py: the C core names them only."""
+    from importlib import resources
+
+    from animotion.codegen.c_ops import c_float
+
+    source = export_c(build("pet.act").plan).source
+    assert f"#define ANIM_TRIGGER_PERIOD {c_float(TRIGGER_PERIOD)}" in source
+    assert f"#define ANIM_DRIVE_REARM {c_float(DRIVE_REARM)}" in source
+    core = resources.files("animotion.codegen").joinpath("c/anim_core.c").read_text()
+    assert "ANIM_TRIGGER_PERIOD" in core and "ANIM_DRIVE_REARM" in core
+    assert "3600" not in core and "0.05" not in core and "0.95" not in core
 
 
 # ---------------------------------------------------------------- one C form per op

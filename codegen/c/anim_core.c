@@ -50,25 +50,28 @@ ANIM_UNUSED static float anim_ln(float x) {
 }
 
 /* ---- SplitMix64 keyed streams (runtime/rng.py) ---- */
-static uint64_t anim_mix64(uint64_t z) {
+ANIM_UNUSED static uint64_t anim_mix64(uint64_t z) {
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
     return z ^ (z >> 31);
 }
-static uint64_t anim_key(uint64_t tag, uint64_t run_seed, uint64_t seed) {
+ANIM_UNUSED static uint64_t anim_key(uint64_t tag, uint64_t run_seed, uint64_t seed) {
     uint64_t k = ANIM_GOLDEN;
     k = anim_mix64(k ^ tag) + ANIM_GOLDEN;
     k = anim_mix64(k ^ run_seed) + ANIM_GOLDEN;
     return anim_mix64(k ^ seed) + ANIM_GOLDEN;
 }
 /* draw i of stream k: the 53 bits rng.uniform uses (u = draw · 2^-53) */
-static uint64_t anim_draw53(uint64_t k, uint32_t i) {
+ANIM_UNUSED static uint64_t anim_draw53(uint64_t k, uint32_t i) {
     return anim_mix64((uint64_t)i * ANIM_GOLDEN + k) >> 11;
 }
 
 /* ---- state ---- */
 typedef struct { float t0, p0, v0, target, dur; } anim_channel;
-typedef struct { uint64_t key; uint32_t next; float cur, nxt, sum, comp; } anim_trigger;
+/* a trigger's cursor: the current event starts at cur + cur_lo, the next one at sum − comp
+ * (a Kahan sum: the low parts keep the starts exact to far below a float's step at an hour);
+ * the events repeat after cycle + cycle_lo seconds (0: not known yet) */
+typedef struct { uint64_t key; uint32_t next; float cur, cur_lo, sum, comp, cycle, cycle_lo; } anim_trigger;
 
 static struct {
     float now;
@@ -85,6 +88,7 @@ static struct {
 #endif
 #if ANIM_ND
     float drive_t0[ANIM_ND], drive_v0[ANIM_ND], drive_slope[ANIM_ND];
+    uint8_t drive_armed[ANIM_ND]; /* may fire when it reaches 1 */
 #endif
 #if ANIM_TEMPO
     float tempo[ANIM_NA], cycles[ANIM_NA];
@@ -115,36 +119,58 @@ ANIM_UNUSED static float anim_noise(uint8_t k, float t) {
 }
 #endif
 
-/* ---- triggers (runtime/trigger.py): event starts generated one by one ---- */
+/* ---- triggers (runtime/trigger.py): event starts generated one by one ----
+ * The events repeat after one cycle: it ends length + gap after the first start
+ * at or past ANIM_TRIGGER_PERIOD (runtime/bounds.py) s of local time, where the
+ * process may start its next event, so the seam keeps the refractory gap. */
 #if ANIM_NG
-static float anim_trig_next(uint8_t g) {
+/* the next start into sum − comp; the first one at or past the period fixes the cycle */
+static void anim_trig_draw(uint8_t g) {
     anim_trigger *tr = &S.trig[g];
-    float rate = ANIM_F(anim_trig_rate[g]);
-    if (!(rate > 0.0f)) return HUGE_VALF;
+    float rate = ANIM_F(anim_trig_rate[g]), step = ANIM_F(anim_trig_length[g]) + ANIM_F(anim_trig_gap[g]);
     /* 1 − u from all 53 bits: a long wait (u near 1) keeps its relative precision */
     uint64_t u = anim_draw53(tr->key, tr->next++);
     float wait = -anim_ln((float)(9007199254740992ULL - u) * (1.0f / 9007199254740992.0f)) / rate;
-    float y = (wait + (ANIM_F(anim_trig_length[g]) + ANIM_F(anim_trig_gap[g]))) - tr->comp; /* Kahan sum */
+    float y = (wait + step) - tr->comp; /* Kahan sum */
     float s = tr->sum + y;
     tr->comp = (s - tr->sum) - y;
     tr->sum = s;
-    return s;
+    if (tr->cycle == 0.0f && s >= ANIM_TRIGGER_PERIOD) { /* cycle = (s − comp) + step, as hi + lo */
+        float a = s, b = step - tr->comp, hi = a + b, bb = hi - a;
+        tr->cycle = hi;
+        tr->cycle_lo = (a - (hi - bb)) + (b - bb);
+    }
 }
-static void anim_trig_reset(uint8_t g) {
+static void anim_trig_advance(anim_trigger *tr, uint8_t g) {
+    tr->cur = tr->sum;
+    tr->cur_lo = -tr->comp;
+    anim_trig_draw(g);
+}
+static void anim_trig_reset(uint8_t g) { /* back to the first event (a known cycle stays known) */
     anim_trigger *tr = &S.trig[g];
     tr->next = 0;
     tr->sum = -(ANIM_F(anim_trig_length[g]) + ANIM_F(anim_trig_gap[g]));
     tr->comp = 0.0f;
     tr->cur = -HUGE_VALF; /* no event yet */
-    tr->nxt = anim_trig_next(g);
+    tr->cur_lo = 0.0f;
+    anim_trig_draw(g);
 }
-/* u in [0, 1) inside an event, 0 outside */
+/* u in [0, 1) inside an event, 0 outside; 0 before local time 0 and at non-finite times */
 ANIM_UNUSED static float anim_trig_phase(uint8_t g, float t) {
     anim_trigger *tr = &S.trig[g];
-    if (!(t - t == 0.0f)) return 0.0f;
+    if (!(t >= 0.0f) || t - t != 0.0f) return 0.0f;
+    if (t >= ANIM_TRIGGER_PERIOD) {
+        while (tr->cycle == 0.0f) anim_trig_advance(tr, g); /* at most one cycle of events, once */
+        if (t >= tr->cycle) { /* fold into the first cycle: t mod cycle */
+            float k = anim_floor(t / tr->cycle), tt = (t - k * tr->cycle) - k * tr->cycle_lo;
+            if (tt < 0.0f) { k -= 1.0f; tt = (t - k * tr->cycle) - k * tr->cycle_lo; }
+            else if (tt >= tr->cycle) { k += 1.0f; tt = (t - k * tr->cycle) - k * tr->cycle_lo; }
+            t = (tt >= 0.0f && tt < tr->cycle) ? tt : 0.0f; /* a time past a float's step of the cycle */
+        }
+    }
     if (t < tr->cur) anim_trig_reset(g); /* asked for an earlier time: replay from the start */
-    while (tr->nxt <= t) { tr->cur = tr->nxt; tr->nxt = anim_trig_next(g); }
-    float length = ANIM_F(anim_trig_length[g]), since = t - tr->cur;
+    while (tr->sum <= t) anim_trig_advance(tr, g);
+    float length = ANIM_F(anim_trig_length[g]), since = (t - tr->cur) - tr->cur_lo;
     return since < length ? since / length : 0.0f;
 }
 #endif
@@ -201,7 +227,12 @@ static void anim_drive_slopes(void) {
 /* every command goes through here: drives integrate up to t, then change slope */
 static void anim_before(float t) {
 #if ANIM_ND
-    for (uint8_t k = 0; k < ANIM_ND; k++) { S.drive_v0[k] = anim_drive_at(k, t); S.drive_t0[k] = t; }
+    for (uint8_t k = 0; k < ANIM_ND; k++) {
+        S.drive_v0[k] = anim_drive_at(k, t);
+        S.drive_t0[k] = t;
+        /* levels are linear between commands, so their lowest since a firing is at one */
+        if (S.drive_v0[k] < 1.0f - ANIM_DRIVE_REARM) S.drive_armed[k] = 1;
+    }
 #else
     (void)t;
 #endif
@@ -212,9 +243,16 @@ static void anim_after(void) {
 #endif
 }
 
-static void anim_select_at(int b, float level, float t) {
+/* fired: the drive whose urge this is (it may fire again once its level has fallen
+ * below 1 − ANIM_DRIVE_REARM and risen back), or −1 for a command */
+static void anim_select_at(int b, float level, float t, int8_t fired) {
     int8_t g = ANIM_B(anim_group[b]);
     anim_before(t);
+#if ANIM_ND
+    if (fired >= 0) S.drive_armed[fired] = 0;
+#else
+    (void)fired;
+#endif
     if (g >= 0) /* a group's behaviours exclude each other */
         for (uint8_t o = 0; o < ANIM_NB; o++)
             if (o != b && ANIM_B(anim_group[o]) == g) anim_move(o, 0.0f, t);
@@ -223,7 +261,7 @@ static void anim_select_at(int b, float level, float t) {
 }
 
 void anim_select_level(int b, float level) {
-    if (b >= 0 && b < ANIM_NB) anim_select_at(b, level, S.now);
+    if (b >= 0 && b < ANIM_NB) anim_select_at(b, level, S.now, -1);
 }
 void anim_select(int b) { anim_select_level(b, 1.0f); }
 void anim_release(int b) {
@@ -275,6 +313,7 @@ ANIM_UNUSED static float anim_phase(uint8_t a, float t) {
 #endif
 
 void anim_init(uint32_t seed) {
+    (void)seed; /* a plan without noise or triggers has nothing random */
     S.now = 0.0f;
     for (uint8_t b = 0; b < ANIM_NB; b++) {
         anim_channel_init(&S.act[b], 0.0f, ANIM_F(anim_rise[b]));
@@ -289,12 +328,13 @@ void anim_init(uint32_t seed) {
 #endif
 #if ANIM_NG
     for (uint8_t g = 0; g < ANIM_NG; g++) {
+        S.trig[g].cycle = S.trig[g].cycle_lo = 0.0f;
         S.trig[g].key = anim_key(0x74726967ULL, seed, ((uint64_t)ANIM_U32(anim_trig_seed[g][1]) << 32) | ANIM_U32(anim_trig_seed[g][0]));
         anim_trig_reset(g);
     }
 #endif
 #if ANIM_ND
-    for (uint8_t k = 0; k < ANIM_ND; k++) { S.drive_t0[k] = 0.0f; S.drive_v0[k] = ANIM_F(anim_drive_initial[k]); }
+    for (uint8_t k = 0; k < ANIM_ND; k++) { S.drive_t0[k] = 0.0f; S.drive_v0[k] = ANIM_F(anim_drive_initial[k]); S.drive_armed[k] = 1; }
     anim_drive_slopes();
 #endif
 #if ANIM_TEMPO
@@ -382,17 +422,23 @@ static void anim_compose(float t, const float *in, float *out) {
 void anim_step(float t, float out[]) {
     if (!(t >= S.now)) t = S.now; /* time never runs backwards (NaN too) */
 #if ANIM_ND
-    /* drives fire their urge at the exact time they reach 1 */
-    for (uint8_t n = 0; n <= ANIM_ND; n++) {
+    /* armed drives fire their urge at the exact time they reach 1, in time order. The
+     * loop ends: a firing disarms its drive until its level has fallen by
+     * ANIM_DRIVE_REARM, which takes time, so a drive fires at most once per
+     * ANIM_DRIVE_REARM / rate seconds (runtime/timeline.py, next_urge) */
+    for (;;) {
         int8_t best = -1;
         float when = HUGE_VALF;
         for (uint8_t k = 0; k < ANIM_ND; k++) {
-            if (!(S.drive_slope[k] > 0.0f)) continue;
+            if (!S.drive_armed[k] || !(S.drive_slope[k] > 0.0f)) continue;
             float w = S.drive_t0[k] + (1.0f - S.drive_v0[k]) / S.drive_slope[k];
             if (w < when) { when = w; best = (int8_t)k; }
         }
         if (best < 0 || when > t) break;
-        anim_select_at(ANIM_B(anim_drive_urge[best]), ANIM_F(anim_drive_level[best]), when);
+#ifdef ANIM_URGE_HOOK
+        ANIM_URGE_HOOK(best, when);
+#endif
+        anim_select_at(ANIM_B(anim_drive_urge[best]), ANIM_F(anim_drive_level[best]), when, best);
     }
 #endif
     S.now = t;
