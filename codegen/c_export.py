@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from animotion.files import atomic_path
-from animotion.runtime.bounds import DRIVE_REARM, TRIGGER_PERIOD
+from animotion.runtime.bounds import DRIVE_REARM, MAX_RATE, TRIGGER_PERIOD
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.timeline import DEFAULT_TEMPO_WARP
@@ -262,6 +262,7 @@ def _prelude(plan: Plan) -> str:
         f"#define ANIM_TEMPO_WARP {c_float(DEFAULT_TEMPO_WARP)}",
         f"#define ANIM_TRIGGER_PERIOD {c_float(TRIGGER_PERIOD)}  /* s of local time: a trigger's events repeat after about this */",
         f"#define ANIM_DRIVE_REARM {c_float(DRIVE_REARM)}  /* a drive that fired fires again once below 1 − this */",
+        f"#define ANIM_MAX_RATE {c_float(MAX_RATE)}  /* /s: the fastest a drive rises or decays */",
         "",
     ])
 

@@ -170,6 +170,15 @@ def test_two_drives_taking_turns_in_one_group_fire_at_the_python_times(tmp_path,
     assert 1.0 - DRIVE_REARM == 0.95  # what the hand computation above assumes
 
 
+def test_two_drives_at_the_fastest_rate_take_turns_in_c_at_the_python_times(tmp_path, capsys):
+    """Rate and decay 1000 /s: a firing every 0.5 ms, some 4000 in 2 s, each at its Python time."""
+    fast = TURNS.replace("rate 0.5 /s decay DECAY /s", "rate 1000 /s decay 1000 /s").replace(
+        "rate 0.2 /s decay 1 /s", "rate 1000 /s decay 1000 /s")
+    _, urges = _urge_run(tmp_path, fast, {}, 60, capsys, "drives taking turns at 1000 /s")
+    assert len(urges) > 3000
+    assert [(k, round(t, 9)) for k, t in urges[:3]] == [(1, 0.0005), (0, 0.001), (1, 0.0015)]  # SLEEP starts at 0.5
+
+
 # ---------------------------------------------------------------- a trigger across its cycle's seam
 def _seam_plan(tempo: float, offset: float, rate: float, gap: float, length: float):
     b = PlanBuilder()

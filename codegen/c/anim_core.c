@@ -249,7 +249,7 @@ static void anim_select_at(int b, float level, float t, int8_t fired) {
     int8_t g = ANIM_B(anim_group[b]);
     anim_before(t);
 #if ANIM_ND
-    if (fired >= 0) S.drive_armed[fired] = 0;
+    if (fired >= 0) { S.drive_armed[fired] = 0; S.drive_v0[fired] = 1.0f; } /* it has reached 1, whatever a float's step at t says */
 #else
     (void)fired;
 #endif
@@ -422,11 +422,12 @@ static void anim_compose(float t, const float *in, float *out) {
 void anim_step(float t, float out[]) {
     if (!(t >= S.now)) t = S.now; /* time never runs backwards (NaN too) */
 #if ANIM_ND
-    /* armed drives fire their urge at the exact time they reach 1, in time order. The
-     * loop ends: a firing disarms its drive until its level has fallen by
-     * ANIM_DRIVE_REARM, which takes time, so a drive fires at most once per
-     * ANIM_DRIVE_REARM / rate seconds (runtime/timeline.py, next_urge) */
-    for (;;) {
+    /* armed drives fire their urge at the exact time they reach 1, in time order. A
+     * firing disarms its drive until its level has fallen by ANIM_DRIVE_REARM, which
+     * takes time, so a drive fires at most once per ANIM_DRIVE_REARM / ANIM_MAX_RATE s
+     * (runtime/timeline.py, next_urge); `most` makes that a bound float rounding cannot break */
+    float most = (float)ANIM_ND * ((t - S.now) * (ANIM_MAX_RATE / ANIM_DRIVE_REARM) + 1.0f);
+    for (uint32_t n = 0; (float)n <= most && n < 0xFFFFFFFFul; n++) {
         int8_t best = -1;
         float when = HUGE_VALF;
         for (uint8_t k = 0; k < ANIM_ND; k++) {
