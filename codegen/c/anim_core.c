@@ -163,8 +163,8 @@ ANIM_UNUSED static float anim_trig_phase(uint8_t g, float t) {
         while (tr->cycle == 0.0f) anim_trig_advance(tr, g); /* at most one cycle of events, once */
         if (t >= tr->cycle) { /* fold into the first cycle: t mod cycle */
             float k = anim_floor(t / tr->cycle), tt = (t - k * tr->cycle) - k * tr->cycle_lo;
-            if (tt < 0.0f) { k -= 1.0f; tt = (t - k * tr->cycle) - k * tr->cycle_lo; }
-            else if (tt >= tr->cycle) { k += 1.0f; tt = (t - k * tr->cycle) - k * tr->cycle_lo; }
+            if (tt < 0.0f) tt += tr->cycle; /* the quotient rounded up */
+            else if (tt >= tr->cycle) tt -= tr->cycle;
             t = (tt >= 0.0f && tt < tr->cycle) ? tt : 0.0f; /* a time past a float's step of the cycle */
         }
     }
