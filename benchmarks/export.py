@@ -66,7 +66,7 @@ def main() -> int:
             for name, plan in plans.items():
                 exe = build_host(plan, tmp / name)
                 size = object_size(tmp / name)
-                c_us = min(float(run_host(exe, ["select 0 1", f"time {host_frames} 0.0"])[0]) for _ in range(3))
+                c_us = min(float(run_host(exe, ["select 0 1", f"time {host_frames} 0.0"])[-1]) for _ in range(3))  # after any `urge` lines
                 py_us = python_step_us(plan, host_frames // 10)
                 print(f"  {name:<20} {size:>9} B   {c_us:>10.2f}   {py_us:>15.1f}   {py_us / c_us:>5.0f}×")
         why = tools_missing()

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from animotion.files import atomic_path
-from animotion.runtime.bounds import DRIVE_REARM, MAX_RATE, TRIGGER_PERIOD
+from animotion.runtime.bounds import DRIVE_REARM, DURATION, GAP, MAX_RATE, TRIGGER_PERIOD, TRIGGER_RATE
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.timeline import DEFAULT_TEMPO_WARP
@@ -289,6 +289,9 @@ def export_c(plan: Plan, *, tempo: bool = True) -> CLibrary:
         raise ValueError("the plan has no behaviours or no DOFs: nothing to export")
     if max(plan.n_behaviours, plan.n_actions, len(plan.input_names), len(plan.trig_rate), len(plan.noise_names)) > 127:
         raise ValueError("more than 127 behaviours, actions, inputs, triggers or noise tables: too big for the C target")
+    if not (TRIGGER_RATE.holds(plan.trig_rate).all() and GAP.holds(plan.trig_gap).all()
+            and DURATION.holds(plan.trig_length).all()):  # the C's loops over events rely on them
+        raise ValueError("a trigger's rate, gap or length is outside the bounds of runtime/bounds.py")
     warnings = []
     if len(plan.filter_names):
         who = [plan.behaviour_names[b] for b in np.flatnonzero(plan.behaviour_filter >= 0)]

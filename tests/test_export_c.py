@@ -230,6 +230,23 @@ def test_a_trigger_repeats_across_its_cycle_seam_in_c_as_in_python(tmp_path, cap
     assert np.all(c[held, early] == np.float32(0.5)) and held.any()  # rsin(0): the shape's start
 
 
+def test_a_non_finite_time_keeps_the_last_one_and_returns(tmp_path):
+    """anim_step(∞) or NaN: the frame of the last time (drives taking turns would otherwise fire without end)."""
+    path = tmp_path / "fast.act"
+    path.write_text(TURNS.replace("DECAY", "0.4"))
+    exe = build_host(build(str(path)).plan, tmp_path / "c")
+    c = frames(exe, ["step 0", "step 3.25", "step inf", "step nan", "step 3.5"])
+    assert np.isfinite(c).all()
+    assert np.array_equal(c[2], c[1]) and np.array_equal(c[3], c[1])
+
+
+def test_a_trigger_outside_the_bounds_is_not_exported():
+    plan, _ = _every_op_plan()
+    plan.trig_rate = np.array([np.nan])
+    with pytest.raises(ValueError, match="outside the bounds"):
+        export_c(plan)
+
+
 def test_the_bounds_come_from_runtime_bounds_not_from_the_c():
     """TRIGGER_PERIOD and DRIVE_REARM are emitted from runtime/bounds.py: the C core names them only."""
     from importlib import resources

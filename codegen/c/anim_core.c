@@ -420,7 +420,7 @@ static void anim_compose(float t, const float *in, float *out) {
 }
 
 void anim_step(float t, float out[]) {
-    if (!(t >= S.now)) t = S.now; /* time never runs backwards (NaN too) */
+    if (!(t >= S.now) || t - t != 0.0f) t = S.now; /* time never runs backwards; NaN and ∞ keep it */
 #if ANIM_ND
     /* armed drives fire their urge at the exact time they reach 1, in time order. A
      * firing disarms its drive until its level has fallen by ANIM_DRIVE_REARM, which
