@@ -24,6 +24,7 @@ import numpy as np
 
 from animotion.files import atomic_path
 from animotion.runtime.inhibition import Inhibitions
+from animotion.runtime.bounds import DRIVE_REARM, DURATION, GAP, MAX_RATE, TRIGGER_PERIOD, TRIGGER_RATE
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.plan import KIND_NAMES, Plan
 from animotion.runtime.timeline import DEFAULT_TEMPO_WARP
@@ -210,6 +211,8 @@ def _header(plan: Plan, tempo: bool) -> str:
         "void anim_set_input(int input, float value);   /* gaze.x, drive.forward, … */",
         "#if ANIM_TEMPO", "void anim_set_tempo(int action, float multiplier);", "#endif",
         "#if ANIM_N_DRIVES", "float anim_drive(int drive);                   /* level in [0, 1] now */", "#endif",
+        "#ifdef ANIM_URGE_HOOK  /* -DANIM_URGE_HOOK=fn: fn(drive, t) is called as a drive fires its urge at t */",
+        "void ANIM_URGE_HOOK(int drive, float t);", "#endif",
         "/* the frame at time t (seconds, never decreasing); commands act at the last step's t */",
         "void anim_step(float t, float out[]);",
         "#ifdef __cplusplus", "}", "#endif", f"#endif /* {guard} */", "",
@@ -262,6 +265,9 @@ def _prelude(plan: Plan) -> str:
         f"#define ANIM_NOISE_PERIOD {PERIOD}u",
         f"#define ANIM_NREG {max(int(plan.prog_nreg.max(initial=1)), 1)}",
         f"#define ANIM_TEMPO_WARP {c_float(DEFAULT_TEMPO_WARP)}",
+        f"#define ANIM_TRIGGER_PERIOD {c_float(TRIGGER_PERIOD)}  /* s of local time: a trigger's events repeat after about this */",
+        f"#define ANIM_DRIVE_REARM {c_float(DRIVE_REARM)}  /* a drive that fired fires again once below 1 − this */",
+        f"#define ANIM_MAX_RATE {c_float(MAX_RATE)}  /* /s: the fastest a drive rises or decays */",
         "",
     ])
 
@@ -272,7 +278,7 @@ def state_bytes(plan: Plan, *, tempo: bool = True) -> int:
                         len(plan.drive_names), plan.n_actions)
     channel = 5 * 4
     R = int(Inhibitions.of(plan).rival.sum())  # competition's lead channels
-    return 4 + 2 * B * channel + R * channel + I * channel + K * (8 + 10) + G * (8 + 4 + 4 * 4) + N * 3 * 4 + (A * (8 + channel) if tempo else 0)
+    return 4 + 2 * B * channel + R * channel + I * channel + K * (8 + 10) + G * (8 + 4 + 6 * 4) + N * (3 * 4 + 1) + (A * (8 + channel) if tempo else 0)
 
 
 def stack_bytes(plan: Plan) -> int:
@@ -291,6 +297,9 @@ def export_c(plan: Plan, *, tempo: bool = True) -> CLibrary:
         raise ValueError("more than 127 behaviours, actions, inputs, triggers or noise tables: too big for the C target")
     if int(Inhibitions.of(plan).rival.sum()) > 127:
         raise ValueError("more than 127 inhibitions between rivals: too big for the C target")
+    if not (TRIGGER_RATE.holds(plan.trig_rate).all() and GAP.holds(plan.trig_gap).all()
+            and DURATION.holds(plan.trig_length).all()):  # the C's loops over events rely on them
+        raise ValueError("a trigger's rate, gap or length is outside the bounds of runtime/bounds.py")
     warnings = []
     if len(plan.filter_names):
         who = [plan.behaviour_names[b] for b in np.flatnonzero(plan.behaviour_filter >= 0)]
