@@ -153,7 +153,9 @@ def rigs(draw):
         l1 = draw(st.floats(*rng))
         l2 = draw(st.floats(*rng))
         lo, hi = min(l1, l2), max(l1, l2)
-        rest = draw(st.floats(lo, hi)) if k == 0 else min(max(0.0, lo), hi)
+        if k == 1:  # a wheel's limits always contain 0 (a rig that excludes it is refused)
+            lo, hi = min(lo, 0.0), max(hi, 0.0)
+        rest = draw(st.floats(lo, hi)) if k == 0 else 0.0
         dofs.append(DofRig(f"D{d}", k, rest, d, float(a), float(b), draw(st.booleans()),
                            draw(st.floats(0.01, 100.0)), draw(st.floats(0.01, 1000.0)), lo, hi))
     model = "mini12" if driver == "maestro" else None

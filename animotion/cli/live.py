@@ -99,5 +99,16 @@ def live_loop(runtime, motor, rate: float, *, duration: float | None, until_done
     click.echo(f"done: {st.frame} motor frames ({syn.frames} synthesized), lateness p50 {st.p50 * 1e3:.2f} ms"
                f" p99 {st.p99 * 1e3:.2f} ms max {st.max * 1e3:.2f} ms, overruns {st.overruns},"
                f" NaN replacements {st.nan}" + (f", {nonfinite} overflowed targets held at rest" if nonfinite else "")
-               + ", wheels stopped")
+               + _wheel_ending(st.wheels))
     return interrupted
+
+
+def _wheel_ending(state: str) -> str:
+    """What `done:` may say of the wheels: only what the motor process knows got out."""
+    from animotion.runtime.motor.drivers.base import WHEELS_MOVING, WHEELS_STOPPED, WHEELS_UNSENT
+
+    if state == WHEELS_MOVING:
+        click.echo("motor: warning: the last command that got out to the wheels was not 0 (port lost, or the"
+                   " device stopped reading); they may still be turning", err=True)
+        return ", wheels NOT confirmed stopped"
+    return {WHEELS_STOPPED: ", wheels stopped", WHEELS_UNSENT: ", no command reached the wheels"}.get(state, "")

@@ -49,12 +49,22 @@ class MotorLayer:
     def nan_count(self) -> int:
         return self.limiter.nan_count
 
-    def start_from(self, normalized: np.ndarray) -> None:
-        """Seed the slew state with where the device really is (where it told us)."""
+    def start_from(self, normalized: np.ndarray, *, wheels: bool = False) -> None:
+        """Seed the slew state with where the device really is (where it told us);
+        NaN: unknown, keep the current state. Wheels are seeded only with `wheels`
+        (a velocity we commanded ourselves; a read-back pulse says nothing of it)."""
         x = np.asarray(normalized, dtype=np.float64)
-        pos = np.where(np.isfinite(x) & ~self.relative, x, self.limiter.rest)
-        self.limiter.reset_state(pos)
+        use = np.isfinite(x) & (wheels | ~self.relative)
+        self.limiter.reset_state(np.where(use, x, self.limiter.pos))
         self.out = self.limiter.pos.copy()
+        self.cache = TargetCache(len(self.rig.dofs))  # no derivative across the re-seed
+
+    def reconnected(self) -> None:
+        """The port came back: go on from where the device was left (its read-back
+        positions, else the last frame that got out), within the slew limits -- not
+        from where the frames went on to while it was gone."""
+        if self.driver is not None:
+            self.start_from(self.cal.to_normalized(self.driver.last_known()), wheels=True)
 
     def _goal(self) -> np.ndarray:
         if self.mode == RUN:

@@ -5,8 +5,15 @@ Frames cross in a shared-memory slot guarded by a sequence counter (a seqlock:
 the writer makes the counter odd, writes, makes it even; a reader retries a
 torn read), so the child always takes the newest frame and never waits for
 one. Commands (kill, reset, resume, stop) go down a pipe; events (errors, port
-lost, device silent) come back up another; loop statistics sit in a second
-shared array the parent reads whenever it likes.
+lost, device silent) come back up another as atomic records on a non-blocking
+write end (events.py): a parent that drains slowly, or is stopped, costs
+dropped events (counted in the stats), never a late frame. Loop statistics sit
+in a second shared array the parent reads whenever it likes.
+
+Nothing in the loop waits on anything but its own deadline: frames are read
+from the slot, commands polled, replies read without waiting, serial writes
+are non-blocking (reconnect.Port), and events are dropped rather than queued
+without bound.
 
 The child keeps its rate on its own deadlines. Its watchdog trips when no
 fresh frame has arrived for `watchdog` seconds (default 100 ms) or when the
@@ -24,14 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from animotion.diagnostics import AnimotionError, DriverError
+from animotion.diagnostics import DriverError
 
 from .clock import FixedRateClock
+from .events import EventReader, EventWriter
+from .drivers.base import WHEEL_STATES, WHEELS_NONE
 from .layer import KILLED, MODE_CODES, RESET, RUN, STOPPING, WATCHDOG, MotorLayer
 from .rig import Rig
 
 STAT_FIELDS = ("frame", "t", "p50", "p99", "max", "overruns", "nan", "mode", "port_up", "reconnects",
-               "silent", "dropped", "device_errors", "frame_age", "alive")
+               "silent", "dropped", "device_errors", "frame_age", "alive", "events_dropped", "wheels")
 MODE_NAMES = {v: k for k, v in MODE_CODES.items()}
 STOP_TIMEOUT = 5.0  # longest a graceful stop may ramp before the loop gives up and sends 0
 
@@ -86,13 +95,16 @@ class MotorStats:
     device_errors: int
     frame_age: float
     alive: bool
+    events_dropped: int = 0  # events the parent was too slow to take
+    wheels: str = WHEELS_NONE  # what the last command sent to the wheels was (drivers.base.WHEELS_*)
 
     def line(self) -> str:
         port = "ok" if self.port_up else "DOWN"
         return (f"t {self.t:7.2f} s  frame {self.frame:6d}  late p50 {self.p50 * 1e3:.2f} ms p99 {self.p99 * 1e3:.2f} ms"
                 f" max {self.max * 1e3:.2f} ms  overruns {self.overruns}  nan {self.nan}  watchdog {self.mode}"
                 f"  port {port}{' (device silent)' if self.silent else ''}"
-                + (f"  reconnects {self.reconnects}" if self.reconnects else ""))
+                + (f"  reconnects {self.reconnects}" if self.reconnects else "")
+                + (f"  events dropped {self.events_dropped}" if self.events_dropped else ""))
 
 
 def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, watchdog: float, spin: float,
@@ -100,25 +112,39 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it asks us to stop
     from .drivers import make_driver
 
+    events = EventWriter(evt_conn.fileno())  # evt_conn stays referenced: it owns the fd
+
     def event(msg: str) -> None:
-        try:
-            evt_conn.send(("event", msg))
-        except (OSError, EOFError):
-            pass
+        events.put("event", msg)
 
     slot = FrameSlot(len(rig.dofs), raw=slot_raw)
     stats = np.frombuffer(stats_raw, dtype=np.float64)
     try:
         driver = make_driver(rig, rate, on_event=event, **driver_kw)
         driver.open()
-    except (AnimotionError, ValueError, OSError) as e:
-        evt_conn.send(("error", str(e)))
+        layer = MotorLayer(rig, rate, driver)
+    except Exception as e:  # a port that will not open, a rig the driver refuses: one clear line, no traceback
+        events.put("error", str(e) if isinstance(e, DriverError) else f"{rig.driver}: {type(e).__name__}: {e}")
         return
-    layer = MotorLayer(rig, rate, driver)
     positions = getattr(driver, "positions", None)
     if positions is not None:
         layer.start_from(layer.cal.to_normalized(positions))
-    evt_conn.send(("ready", ""))
+    events.put("ready")
+    try:
+        _loop(layer, driver, rate, slot, stats, cmd_conn, events, watchdog, spin)
+    except Exception as e:  # a bug of ours; the finally in _loop has already stopped the wheels
+        events.put("event", f"motor loop failed: {type(e).__name__}: {e}")
+    finally:
+        stats[STAT_FIELDS.index("events_dropped")] = events.dropped
+        stats[STAT_FIELDS.index("alive")] = 0.0
+        events.put("exit")
+
+
+def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.ndarray, cmd_conn,
+          events: EventWriter, watchdog: float, spin: float) -> None:
+    def event(msg: str) -> None:
+        events.put("event", msg)
+
     clock = FixedRateClock(rate, spin=spin)
     seq = 0.0
     last_fresh = time.monotonic()
@@ -132,7 +158,7 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
             # ---- commands; a closed pipe means the synthesis process is gone
             try:
                 while parent_alive and cmd_conn.poll():
-                    cmd = cmd_conn.recv()
+                    cmd = cmd_conn.recv()  # the parent's sends are tiny, hence atomic: never a partial message
                     if cmd == "kill":
                         layer.set_mode(KILLED)
                     elif cmd == "reset":
@@ -166,12 +192,9 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
             except DriverError as e:
                 event(str(e))
             driver.poll()
-            driver.tick()
-            st = clock.stats()
-            port = driver.port
-            stats[:] = (st.frames, t, st.p50, st.p99, st.max, st.overruns, layer.nan_count, MODE_CODES[layer.mode],
-                        float(driver.port_up), port.reconnects if port else 0, float(driver.silent),
-                        port.dropped_writes if port else 0, driver.device_errors, age, 1.0)
+            if driver.tick():
+                layer.reconnected()  # ramp from where the device was left, not from where we got to
+            _publish(stats, clock, t, layer, driver, age, events)
             if layer.mode == STOPPING:
                 stopping_since = stopping_since or now
                 if layer.wheels_stopped() or now - stopping_since > STOP_TIMEOUT:
@@ -184,11 +207,17 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
             driver.close(final if layer.mode != KILLED else None)
         except Exception as e:  # the port may be gone; nothing more to do
             event(f"closing {driver.name}: {e}")
-        stats[STAT_FIELDS.index("alive")] = 0.0
-        try:
-            evt_conn.send(("exit", ""))
-        except (OSError, EOFError):
-            pass
+        stats[STAT_FIELDS.index("wheels")] = WHEEL_STATES.index(driver.wheel_state())
+
+
+def _publish(stats: np.ndarray, clock: FixedRateClock, t: float, layer: MotorLayer, driver, age: float,
+             events: EventWriter) -> None:
+    st = clock.stats()
+    port = driver.port
+    stats[:] = (st.frames, t, st.p50, st.p99, st.max, st.overruns, layer.nan_count, MODE_CODES[layer.mode],
+                float(driver.port_up), port.reconnects if port else 0, float(driver.silent),
+                port.dropped_writes if port else 0, driver.device_errors, age, 1.0, events.dropped,
+                WHEEL_STATES.index(driver.wheel_state()))
 
 
 class MotorProcess:
@@ -218,19 +247,20 @@ class MotorProcess:
         self.proc.start()
         cmd_r.close()
         evt_w.close()
+        self._reader = EventReader(self._evt.fileno())
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if self._evt.poll(0.05):
-                try:
-                    kind, msg = self._evt.recv()
-                except EOFError:
+            if self._reader.wait(0.05):
+                for kind, msg in self._reader.read():
+                    if kind == "ready":
+                        return self
+                    if kind == "error":
+                        self.proc.join(2)
+                        raise DriverError(msg)
+                    if msg:
+                        self._events.append(msg)
+                if self._reader.eof:
                     break
-                if kind == "ready":
-                    return self
-                if kind == "error":
-                    self.proc.join(2)
-                    raise DriverError(msg)
-                self._events.append(msg)
             elif not self.proc.is_alive():
                 break
         self.terminate()
@@ -250,15 +280,15 @@ class MotorProcess:
 
     def events(self) -> list[str]:
         out, self._events = self._events, []
-        try:
-            while self._evt.poll():
-                kind, msg = self._evt.recv()
-                if kind == "exit":
-                    self.exited = True
-                elif msg:
-                    out.append(msg)
-        except (EOFError, OSError):
-            pass
+        reader = getattr(self, "_reader", None)
+        if reader is None:
+            return out
+        for kind, msg in reader.read():
+            if kind == "exit":
+                self.exited = True
+            elif msg:
+                out.append(msg)
+        self.exited = self.exited or reader.eof
         return out
 
     def stats(self) -> MotorStats:
@@ -268,7 +298,8 @@ class MotorProcess:
                           overruns=int(d["overruns"]), nan=int(d["nan"]), mode=MODE_NAMES.get(int(d["mode"]), "?"),
                           port_up=bool(d["port_up"]), reconnects=int(d["reconnects"]), silent=bool(d["silent"]),
                           dropped=int(d["dropped"]), device_errors=int(d["device_errors"]), frame_age=d["frame_age"],
-                          alive=bool(d["alive"]))
+                          alive=bool(d["alive"]), events_dropped=int(d["events_dropped"]),
+                          wheels=WHEEL_STATES[int(d["wheels"])])
 
     @property
     def alive(self) -> bool:

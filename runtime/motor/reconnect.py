@@ -6,9 +6,20 @@ is a clear error); a port that fails mid-run is closed and reopened with
 exponential backoff, one attempt per due time, from the motor loop itself --
 nothing here blocks, so the watchdog keeps running while the device is gone.
 Writes while the port is down are dropped and counted.
+
+Writes never wait either. A device that stops reading (a pty nobody reads, a
+board stuck in its bootloader) fills the kernel's buffer, and pyserial's own
+``write`` would then wait up to its write timeout on every frame (or, with a
+timeout of 0, spin on EAGAIN). So where the port has a file descriptor, bytes
+go straight to it with one non-blocking ``os.write``: what the kernel does not
+take is kept as the *pending* tail of that frame and finished first on the next
+write, and a new frame that arrives while a tail is still pending is dropped
+(counted) -- frames stay whole on the wire and the loop never waits. `close`
+gives the last frame a bounded time to drain, then discards what is left.
 """
 from __future__ import annotations
 
+import os
 import time
 from typing import Callable
 
@@ -16,7 +27,8 @@ import serial
 
 from animotion.diagnostics import DriverCommunicationError
 
-WRITE_TIMEOUT = 0.05  # a write that cannot drain in 50 ms is dropped, never waited on
+WRITE_TIMEOUT = 0.02  # ports without a file descriptor (loop://, rfc2217://): the longest a write may take
+CLOSE_DRAIN = 0.25  # seconds the final frame may take to leave before the port closes regardless
 
 
 def open_serial(url: str, baud: int) -> serial.SerialBase:
@@ -57,10 +69,22 @@ class Port:
         self.last_error = ""
         self._delay = self.backoff_min
         self._next_try = 0.0
+        self.pending = b""  # the unwritten tail of the last frame
+        self.discarded = 0  # bytes `close` had to throw away (the last frame did not get out)
+        self._fd: int | None = None
+
+    def _attach(self, s: serial.SerialBase) -> None:
+        self.s = s
+        self.pending = b""
+        try:
+            self._fd = s.fileno()
+            os.set_blocking(self._fd, False)
+        except (AttributeError, NotImplementedError, OSError, ValueError, TypeError):
+            self._fd = None  # loop:// and friends: pyserial's write with a tiny timeout
+        self.up = True
 
     def open(self) -> None:
-        self.s = self.opener(self.url, self.baud)
-        self.up = True
+        self._attach(self.opener(self.url, self.baud))
 
     def _lost(self, e: Exception) -> None:
         self.last_error = str(e) or type(e).__name__
@@ -74,23 +98,51 @@ class Port:
         except Exception:
             pass
         self.s = None
+        self._fd = None
+        self.pending = b""
         self._delay = self.backoff_min
         self._next_try = self.clock() + self._delay
 
+    def _write_some(self, data: bytes) -> int:
+        """Write what the port takes right now; never waits. Raises on a lost port."""
+        if self._fd is not None:
+            try:
+                return os.write(self._fd, data)
+            except (BlockingIOError, InterruptedError):
+                return 0
+        try:
+            n = self.s.write(data)
+            return len(data) if n is None else int(n)
+        except serial.SerialTimeoutException:
+            return 0
+
+    def flush_pending(self) -> bool:
+        """Push the pending tail on; True when nothing is left of it."""
+        if self.pending and self.up:
+            try:
+                n = self._write_some(self.pending)
+            except (serial.SerialException, OSError) as e:
+                self._lost(e)
+                return False
+            self.pending = self.pending[n:]
+        return not self.pending
+
     def write(self, data: bytes) -> bool:
-        if not self.up:
-            self.dropped_writes += 1
+        """Hand a whole frame to the port without waiting; False when it was dropped."""
+        if not self.up or not self.flush_pending():
+            self.dropped_writes += 1  # down, or the device stopped reading: drop, don't wait
             return False
         try:
-            self.s.write(data)
-            return True
-        except serial.SerialTimeoutException:
-            self.dropped_writes += 1  # the device stopped reading: drop, don't wait
-            return False
+            n = self._write_some(data)
         except (serial.SerialException, OSError) as e:
             self._lost(e)
             self.dropped_writes += 1
             return False
+        if n <= 0:
+            self.dropped_writes += 1
+            return False
+        self.pending = bytes(data[n:])
+        return True
 
     def read_available(self) -> bytes:
         if not self.up:
@@ -117,26 +169,41 @@ class Port:
         if now < self._next_try:
             return False
         try:
-            self.s = self.opener(self.url, self.baud)
+            s = self.opener(self.url, self.baud)
         except Exception as e:
             self.last_error = str(e)
             self._delay = min(self._delay * 2.0, self.backoff_max)
             self._next_try = now + self._delay
             return False
-        self.up = True
+        self._attach(s)
         self.reconnects += 1
         self.on_event(f"port {self.url} back (reconnect #{self.reconnects})")
         return True
 
-    def close(self) -> None:
+    def _unsent(self) -> int:
+        try:
+            return len(self.pending) + (self.s.out_waiting if self._fd is not None else 0)
+        except Exception:
+            return len(self.pending)
+
+    def close(self, drain: float = CLOSE_DRAIN) -> None:
+        """Let the last frame leave for at most `drain` seconds, then close. (pyserial's
+        flush() would wait on tcdrain forever for a device that stopped reading.)"""
         if self.s is not None:
-            try:
-                self.s.flush()
-            except Exception:
-                pass
+            end = self.clock() + drain
+            while self.up and self._unsent() and self.clock() < end:
+                self.flush_pending()
+                time.sleep(0.001)
+            self.discarded = self._unsent() if self.up else len(self.pending)
+            if self.up and self.discarded:
+                try:
+                    self.s.reset_output_buffer()  # or close() would wait for it (a tty's closing_wait)
+                except Exception:
+                    pass
             try:
                 self.s.close()
             except Exception:
                 pass
         self.s = None
+        self._fd = None
         self.up = False

@@ -6,8 +6,11 @@ ID), the device units at 0 and 1 (at -1 and 1 for relative DOFs), inversion,
 top speed and acceleration. See ``docs/rigs.md``.
 
 A rig is validated against the program's DOF table: a rig that names a DOF the
-program lacks, or misses one it has, is an error. Every error names the file,
-line and column of the offending key (``E5xx`` diagnostics).
+program lacks, or misses one it has, is an error. Every value is typed, finite
+and in range, a wheel's limits contain 0, and a DOF the rig declares
+`kind = "relative"` must be relative in the program too (the rig knows the
+hardware; a plan that disagrees is stale or tampered with). Every error names
+the file, line and column of the offending key (``E5xx`` diagnostics).
 """
 from __future__ import annotations
 
@@ -31,7 +34,16 @@ DRIVERS = ("sim", "maestro", "dynamixel", "ssc32", "line")
 MAESTRO_MODELS = {"micro6": 6, "mini12": 12, "mini18": 18, "mini24": 24}
 
 TOP_KEYS = {"driver", "port", "baud", "model", "reply_timeout", "watchdog", "sim_tau", "log", "dof"}
-DOF_KEYS = {"channel", "min", "max", "invert", "max_speed", "max_accel", "lo", "hi"}
+DOF_KEYS = {"channel", "kind", "min", "max", "invert", "max_speed", "max_accel", "lo", "hi"}
+KINDS = {"absolute": ABSOLUTE, "relative": RELATIVE}
+
+# Ranges of the scalar keys: (smallest, largest); seconds unless said otherwise.
+# reply_timeout is also how long a start-up (and a reconnect, inside the motor
+# loop) may wait per query, so it stays short.
+BAUD_RANGE = (50, 4_000_000)  # pyserial on Linux: B50 .. B4000000
+SCALAR_RANGES = {"reply_timeout": (1e-4, 0.5), "watchdog": (1e-3, 10.0), "sim_tau": (1e-4, 60.0)}
+SPEED_MAX, ACCEL_MAX = 1e4, 1e7  # normalized units/s and /s^2: beyond any servo, still finite arithmetic
+DEVICE_MAX = 1e9  # |min|, |max| for drivers without a narrower protocol range (sim, line)
 
 # Defaults when a rig leaves a key out (normalized units). Relative DOFs are
 # velocities: their max_speed caps |v| (a fraction of top speed) and max_accel
@@ -56,6 +68,18 @@ class DofRig:
     max_accel: float = 20.0
     lo: float = 0.0  # effective normalized limits: plan's AND rig's
     hi: float = 1.0
+
+    def __post_init__(self) -> None:
+        # what the motor layer relies on, whoever builds the rig (parse_rig reports
+        # the same problems with their positions first): finite numbers, a DOF that
+        # can move, and -- every stop depends on it -- a wheel that can be sent 0
+        nums = (self.rest, self.min, self.max, self.max_speed, self.max_accel, self.lo, self.hi)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in nums):
+            raise ValueError(f"DOF {self.name}: rig values must be finite numbers")
+        if self.min == self.max or not (self.max_speed > 0 and self.max_accel > 0) or not self.lo <= self.hi:
+            raise ValueError(f"DOF {self.name}: min = max, a speed or acceleration <= 0, or lo > hi")
+        if self.kind == RELATIVE and not self.lo <= 0.0 <= self.hi:
+            raise ValueError(f"relative DOF {self.name}: limits [{self.lo:g}, {self.hi:g}] exclude 0, so it could never stop")
 
     @property
     def dev_lo(self) -> float:
@@ -143,11 +167,18 @@ class _Checker:
 def _num(c: _Checker, table: str, key: str, v: Any, *, integer: bool = False) -> float | None:
     ok = isinstance(v, int) if integer else isinstance(v, (int, float))
     if isinstance(v, bool) or not ok:
-        c.err("E503", f"`{key}` must be {'an integer' if integer else 'a number'}, not {type(v).__name__} {v!r}", table, key)
+        shown = repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "..."
+        c.err("E503", f"`{key}` must be {'an integer' if integer else 'a number'}, not {type(v).__name__} {shown}", table, key)
         return None
-    if not integer and not math.isfinite(v) and key not in ("max_speed", "max_accel"):
-        c.err("E506", f"`{key}` must be finite, not {v!r}", table, key)
-        return None
+    if not integer:
+        try:
+            finite = math.isfinite(v)
+        except OverflowError:  # an integer too large for a float
+            finite = False
+        if not finite:
+            c.err("E506", f"`{key}` must be a finite number, not {v!r}" if isinstance(v, float)
+                  else f"`{key}` is far too large", table, key)
+            return None
     return v
 
 
@@ -160,14 +191,31 @@ def load_rig(path: str | Path, plan: Plan) -> Rig:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as e:
-        raise SourceError([_io_diag(p, e)]) from None
+        raise SourceError([_io_diag(p, f"cannot read rig file: {e.strerror or e}")]) from None
+    except UnicodeDecodeError as e:
+        raise SourceError([_io_diag(p, f"rig file is not UTF-8 text (byte {e.start})")]) from None
     return parse_rig(text, plan, path=p)
 
 
-def _io_diag(path: str, e: OSError):
+def _io_diag(path: str, msg: str):
     from animotion.diagnostics import error
 
-    return error("E500", f"cannot read rig file: {e.strerror or e}", Span.point(path))
+    return error("E500", msg, Span.point(path))
+
+
+def _plan_dof_problem(plan: Plan, d: int) -> tuple[str, str] | None:
+    """What makes DOF `d` of a plan impossible to drive safely, whatever the rig
+    (the compiler refuses these; a damaged or edited plan file may still hold them)."""
+    name, kind = plan.dof_names[d], int(plan.dof_kind[d])
+    lo, hi, rest = float(plan.dof_lo[d]), float(plan.dof_hi[d]), float(plan.dof_rest[d])
+    if kind not in (ABSOLUTE, RELATIVE):
+        return "E511", f"the program gives DOF `{name}` an unknown kind {kind} (a damaged plan?)"
+    if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(rest)) or lo > hi:
+        return "E511", f"the program's limits or rest of DOF `{name}` are not finite numbers LO <= HI (a damaged plan?)"
+    if kind == RELATIVE and not lo <= 0.0 <= hi:
+        return "E509", (f"relative DOF `{name}`: the program's range [{lo:g}, {hi:g}] excludes 0, so the wheel could"
+                        " never be stopped")
+    return None
 
 
 def parse_rig(text: str, plan: Plan, *, path: str = "<rig>") -> Rig:
@@ -186,7 +234,7 @@ def parse_rig(text: str, plan: Plan, *, path: str = "<rig>") -> Rig:
             c.err("E502", f"unknown rig key `{k}` (known: {', '.join(sorted(TOP_KEYS))})", "", k)
 
     driver = data.get("driver", "sim")
-    if driver not in DRIVERS:
+    if not isinstance(driver, str) or driver not in DRIVERS:
         c.err("E508", f"unknown driver {driver!r}; choose one of {', '.join(DRIVERS)}", "", "driver")
         driver = "sim"
     port = data.get("port")
@@ -194,22 +242,28 @@ def parse_rig(text: str, plan: Plan, *, path: str = "<rig>") -> Rig:
         c.err("E503", "`port` must be a string (a device path or a pyserial URL)", "", "port")
         port = None
     baud = data.get("baud", DEFAULT_BAUD[driver])
-    if _num(c, "", "baud", baud, integer=True) is None or baud < 0:
+    if _num(c, "", "baud", baud, integer=True) is None:
+        baud = DEFAULT_BAUD[driver]
+    elif not (BAUD_RANGE[0] <= baud <= BAUD_RANGE[1] or (driver == "sim" and baud == 0)):
+        c.err("E506", f"`baud` = {baud} is not a serial speed ({BAUD_RANGE[0]}..{BAUD_RANGE[1]})", "", "baud")
         baud = DEFAULT_BAUD[driver]
     model = data.get("model")
+    if model is not None and not isinstance(model, str):
+        c.err("E503", f"`model` must be a string, not {type(model).__name__}", "", "model")
+        model = None
     if driver == "maestro":
         model = model or "mini12"
         if model not in MAESTRO_MODELS:
             c.err("E506", f"unknown Maestro model {model!r}; choose one of {', '.join(MAESTRO_MODELS)}", "", "model")
             model = "mini12"
-    elif model is not None and not isinstance(model, str):
-        c.err("E503", "`model` must be a string", "", "model")
     scalars = {}
     for key, default in (("reply_timeout", 0.02), ("watchdog", 0.1), ("sim_tau", 0.05)):
         v = data.get(key, default)
-        if _num(c, "", key, v) is None or v <= 0:
-            if isinstance(v, (int, float)) and not isinstance(v, bool) and v <= 0:
-                c.err("E506", f"`{key}` must be > 0 seconds", "", key)
+        lo_s, hi_s = SCALAR_RANGES[key]
+        if _num(c, "", key, v) is None:
+            v = default
+        elif not lo_s <= v <= hi_s:
+            c.err("E506", f"`{key}` = {v!r} must lie in [{lo_s:g}, {hi_s:g}] seconds", "", key)
             v = default
         scalars[key] = float(v)
     log = data.get("log")
@@ -256,6 +310,18 @@ def _check_dof(c: _Checker, t: str, name: str, tbl: dict, plan: Plan, d: int, dr
     for k in tbl:
         if k not in DOF_KEYS:
             c.err("E502", f"unknown key `{k}` in [dof.{name}] (known: {', '.join(sorted(DOF_KEYS))})", t, k)
+    problem = _plan_dof_problem(plan, d)
+    if problem is not None:
+        c.err(*problem, t)
+        return None
+    if "kind" in tbl:  # the hardware's word for what this DOF is; the plan must agree
+        declared = tbl["kind"]
+        if not isinstance(declared, str) or declared not in KINDS:
+            c.err("E503", f"`kind` must be \"absolute\" or \"relative\", not {declared!r}", t, "kind")
+        elif KINDS[declared] != kind:
+            c.err("E510", f"the rig says DOF `{name}` is {declared}, the program says {KIND_NAMES[kind]}:"
+                  " refusing to drive it (is the plan stale, or edited?)", t, "kind")
+            return None
     if "channel" not in tbl and driver != "sim":
         c.err("E503", f"[dof.{name}] needs `channel` (the {driver} channel or servo ID)", t)
     channel = tbl.get("channel", d)
@@ -279,15 +345,19 @@ def _check_dof(c: _Checker, t: str, name: str, tbl: dict, plan: Plan, d: int, dr
             c.err("E506", f"`min` and `max` are both {vmin}: the DOF could not move (swap them with `invert`)", t, "max")
         _check_units(c, t, driver, kind, vmin, "min")
         _check_units(c, t, driver, kind, vmax, "max")
+        if driver == "dynamixel" and kind == RELATIVE and vmin != -vmax:
+            c.err("E512", f"a Dynamixel wheel stands still at Goal Velocity 0, so `min` and `max` must be opposite"
+                  f" (e.g. -{abs(vmax):g} and {abs(vmax):g}); {vmin:g}..{vmax:g} would turn it at rest", t, "min")
     invert = tbl.get("invert", False)
     if not isinstance(invert, bool):
         c.err("E503", "`invert` must be true or false", t, "invert")
         invert = False
     speed = tbl.get("max_speed", DEFAULT_MAX_SPEED[kind])
     accel = tbl.get("max_accel", DEFAULT_MAX_ACCEL[kind])
-    for k, v in (("max_speed", speed), ("max_accel", accel)):
-        if _num(c, t, k, v) is not None and not v > 0:
-            c.err("E506", f"`{k}` must be > 0 (normalized units per second{'' if k == 'max_speed' else ' squared'})", t, k)
+    for k, v, top in (("max_speed", speed, SPEED_MAX), ("max_accel", accel, ACCEL_MAX)):
+        if _num(c, t, k, v) is not None and not 0 < v <= top:
+            c.err("E506", f"`{k}` must be > 0 and at most {top:g} (normalized units per second"
+                  f"{'' if k == 'max_speed' else ' squared'})", t, k)
     if kind == RELATIVE and isinstance(speed, (int, float)) and speed > 1:
         speed = 1.0  # a relative DOF's speed is a fraction of top speed
     plo, phi = float(plan.dof_lo[d]), float(plan.dof_hi[d])
@@ -303,8 +373,9 @@ def _check_dof(c: _Checker, t: str, name: str, tbl: dict, plan: Plan, d: int, dr
     if lo_eff > hi_eff:
         c.err("E506", f"limits leave no room: rig [{lo:g}, {hi:g}] and program [{plo:g}, {phi:g}] do not overlap", t, "lo" if "lo" in tbl else "hi")
         return None
-    if kind == RELATIVE and (lo_eff > speed or hi_eff < -speed):
-        c.err("E506", f"limits [{lo_eff:g}, {hi_eff:g}] lie beyond the wheel's max_speed {speed:g}", t, "max_speed")
+    if kind == RELATIVE and not lo_eff <= 0.0 <= hi_eff:
+        c.err("E509", f"relative DOF `{name}`: limits [{lo_eff:g}, {hi_eff:g}] exclude 0, so the wheel could never"
+              " be stopped; a wheel's `lo` must be <= 0 <= `hi`", t, "lo" if "lo" in tbl and lo > 0 else "hi" if "hi" in tbl else None)
         return None
     rest = float(plan.dof_rest[d]) if kind == ABSOLUTE else 0.0
     return DofRig(name=name, kind=kind, rest=float(np.clip(rest, lo_eff, hi_eff)) if kind == ABSOLUTE else float(np.clip(0.0, lo_eff, hi_eff)),
@@ -320,13 +391,20 @@ def _check_units(c: _Checker, t: str, driver: str, kind: int, v: float, key: str
         c.err("E506", f"`{key}` = {v:g} is not an SSC-32 pulse width (500..2500 µs)", t, key)
     elif driver == "dynamixel" and not -(2**31) <= v < 2**31:
         c.err("E506", f"`{key}` = {v:g} does not fit a Dynamixel 4-byte register", t, key)
-    elif driver == "line" and not -(10**9) < v < 10**9:
-        c.err("E506", f"`{key}` = {v:g} is too large for the line protocol (|value| < 1e9)", t, key)
+    elif driver in ("line", "sim") and not -DEVICE_MAX < v < DEVICE_MAX:
+        c.err("E506", f"`{key}` = {v:g} is too large for the {driver} driver (|value| < {DEVICE_MAX:g})", t, key)
 
 
 def default_rig(plan: Plan, driver: str = "sim") -> Rig:
     """The rig used when none is given: the simulated robot, device units =
-    normalized units, channels in declaration order."""
+    normalized units, channels in declaration order. Raises SourceError for a
+    plan no rig could drive safely (a wheel whose range excludes 0)."""
+    from animotion.diagnostics import error
+
+    problems = [pr for pr in map(lambda d: _plan_dof_problem(plan, d), range(len(plan.dof_names))) if pr]
+    if problems:
+        where = Span.point(plan.sources[0] if plan.sources else "<program>")
+        raise SourceError([error(code, msg, where) for code, msg in problems])
     dofs = []
     for d, name in enumerate(plan.dof_names):
         kind = int(plan.dof_kind[d])

@@ -11,7 +11,8 @@ Lifecycle, all called from the motor loop::
                       and run start_up() (torque, modes, first commands)
     send(dev, rate)   one frame: dev[d] device units, rate[d] device units/s
     poll()            read whatever replies have arrived -- never waits
-    tick()            reopen a lost port when its backoff is due (then start_up())
+    tick()            reopen a lost port when its backoff is due (then start_up());
+                      True when it just came back
     kill()            stop at once: wheels to neutral, torque off where possible
     close(final)      send the final frame (wheels at neutral), release the port
 """
@@ -28,6 +29,11 @@ from ...plan import RELATIVE
 from ..calibration import Calibration
 from ..reconnect import Port
 from ..rig import Rig
+
+# What the last command that got out to the wheels was (MotorStats.wheels); index 0 is
+# the zero the shared stats start with.
+WHEELS_UNSENT, WHEELS_NONE, WHEELS_STOPPED, WHEELS_MOVING = "unsent", "none", "stopped", "moving"
+WHEEL_STATES = (WHEELS_UNSENT, WHEELS_NONE, WHEELS_STOPPED, WHEELS_MOVING)
 
 
 class Driver:
@@ -52,7 +58,7 @@ class Driver:
         self.on_event = on_event or (lambda msg: None)
         self.port = port
         self.frames_sent = 0
-        self.last_sent: np.ndarray | None = None
+        self.last_sent: np.ndarray | None = None  # the last frame the port took (a dropped one is not "sent")
         self.silent = False  # a reply the device owes us is overdue
         self.device_errors = 0
         self.killed = False
@@ -93,16 +99,44 @@ class Driver:
         dev = self.check(dev)
         if rate is None:
             rate = np.zeros(len(dev))
-        self.write(self.encode_frame(dev, np.nan_to_num(np.asarray(rate, dtype=np.float64))))
-        self.last_sent = dev.copy()
-        self.frames_sent += 1
+        if self.write(self.encode_frame(dev, np.nan_to_num(np.asarray(rate, dtype=np.float64)))):
+            self.last_sent = dev.copy()
+            self.frames_sent += 1
 
-    def tick(self) -> None:
+    def tick(self) -> bool:
+        """Reopen a lost port when due; True when it came back (the caller then ramps
+        from `last_known()`, so the first frame after a reconnect is no jump)."""
         if self.port is not None and not self.port.up and self.port.maybe_reopen():
             try:
                 self.start_up()
             except DriverError as e:
                 self.on_event(f"{self.name}: start-up after reconnect failed: {e}")
+            return True
+        return False
+
+    def last_known(self) -> np.ndarray:
+        """Where the device was left, in device units (NaN: unknown): what it told us at
+        start-up where it can (`positions`), else the last frame that got out."""
+        known = np.full(len(self.channels), np.nan)
+        if self.last_sent is not None:
+            known[:] = self.last_sent
+        positions = getattr(self, "positions", None)
+        if positions is not None:
+            fresh = np.isfinite(positions) & self.absolute  # a wheel's pulse says nothing about its speed
+            known[fresh] = positions[fresh]
+        return known
+
+    def wheel_state(self) -> str:
+        """What the last command that got out to the wheels was (one of WHEEL_STATES).
+        None of the protocols acknowledges a frame, so "got out" means the port took it
+        whole; bytes still waiting in our own buffer do not count."""
+        if not self.relative.any():
+            return WHEELS_NONE
+        if self.last_sent is None:
+            return WHEELS_UNSENT
+        at0 = bool(np.all(self.last_sent[self.relative] == self.neutral[self.relative]))
+        delivered = self.port is None or not (self.port.pending or self.port.discarded)
+        return WHEELS_STOPPED if at0 and delivered else WHEELS_MOVING
 
     @property
     def port_up(self) -> bool:
