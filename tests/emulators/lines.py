@@ -2,7 +2,10 @@
 and an animotion line-protocol board (``\\n``-terminated, checksummed)."""
 from __future__ import annotations
 
+import os
 import re
+import threading
+import time
 
 if __package__ in (None, ""):
     import os, sys
@@ -40,6 +43,7 @@ class LineBoard(PtyDevice):
         super().__init__()
         self.buf = b""
         self.lines: list[tuple[str, list[str]]] = []
+        self.stamps: list[float] = []  # time.monotonic() when each of `lines` arrived
         self.bad = 0
         self.outputs: dict[int, int] = {}
         self.killed = False
@@ -58,6 +62,7 @@ class LineBoard(PtyDevice):
                 reply += b"E 1 bad checksum\n"
                 continue
             self.lines.append((cmd, fields))
+            self.stamps.append(time.monotonic())
             if cmd == "F":
                 self.killed = False
                 for f in fields[2:]:
@@ -68,6 +73,27 @@ class LineBoard(PtyDevice):
             elif cmd == "H":
                 reply += b"OK animotion-line 1\n"
         return reply
+
+    def frames(self) -> list[tuple[float, dict[int, int]]]:
+        """(arrival time, {channel: value}) of every F line so far."""
+        with self._lock:
+            got = list(zip(self.stamps, self.lines))
+        return [(t, {int(c): int(v) for c, v in (x.split(":") for x in f[2:])}) for t, (cmd, f) in got if cmd == "F"]
+
+    def flood(self, n: int, chunk: int = 100) -> threading.Thread:
+        """Send `n` error lines as fast as the host takes them (a board gone mad), from
+        a thread of its own so this board keeps reading frames meanwhile."""
+        def run() -> None:
+            for i in range(0, n, chunk):
+                data = b"".join(b"E 2 overcurrent on channel 8 #%d\n" % k for k in range(i, min(n, i + chunk)))
+                try:
+                    os.write(self.master, data)
+                except OSError:
+                    return
+
+        th = threading.Thread(target=run, daemon=True)
+        th.start()
+        return th
 
 
 if __name__ == "__main__":
