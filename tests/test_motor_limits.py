@@ -124,15 +124,19 @@ def decode(driver: str, data: bytes, channels) -> list[dict[int, int]]:
 
 
 class RecordingPort(Port):
-    """A real loop:// port that also keeps every byte written (the port closes at the end)."""
+    """A real loop:// port that also keeps every byte it took (the port closes at the end).
+    Nobody answers on loop://: the echo is dropped, so its buffer never fills."""
 
     def __init__(self):
         super().__init__("loop://", 115200)
         self.sent = bytearray()
 
     def write(self, data: bytes) -> bool:
-        self.sent += data
-        return super().write(data)
+        ok = super().write(data)
+        if ok:
+            self.sent += data
+        self.flush_input()
+        return ok
 
 
 UNITS = {"maestro": (1, 16383), "dynamixel": (-(2**20), 2**20), "ssc32": (500, 2500), "line": (-(10**6), 10**6)}

@@ -20,6 +20,7 @@ gives the last frame a bounded time to drain, then discards what is left.
 from __future__ import annotations
 
 import os
+import queue
 import time
 from typing import Callable
 
@@ -113,7 +114,7 @@ class Port:
         try:
             n = self.s.write(data)
             return len(data) if n is None else int(n)
-        except serial.SerialTimeoutException:
+        except (serial.SerialTimeoutException, queue.Full):  # loop:// raises queue.Full when its buffer is full
             return 0
 
     def flush_pending(self) -> bool:
