@@ -166,3 +166,42 @@ def test_kill_turns_torque_off():
         if d.kind == 1:
             last_v = [struct.unpack("<i", data)[0] for (sid, a, data, _) in writes if sid == d.channel and a == 104][-1]
             assert last_v == 0
+
+
+def test_a_servo_in_velocity_mode_is_not_taken_for_a_joint(tmp_path):
+    """A plan re-marking the wheels absolute, a rig that does not say `kind`: the
+    servos themselves (in velocity mode since the last run) say they are wheels."""
+    from animotion.diagnostics import DriverError
+    from animotion.runtime.motor.rig import parse_rig
+    from emulators.plans import PET_DOFS, PET_REST, dof_plan
+
+    text = (Path(__file__).parent.parent / "examples/rigs/pet-dynamixel.toml").read_text()
+    text = text.replace('kind = "relative"', "")  # a rig that leaves `kind` to the program
+    tampered = dof_plan(PET_DOFS, [0] * 10, PET_REST[:8] + [0.5, 0.5])
+    rig = parse_rig(text.replace("min = -200", "min = 0"), tampered)  # as an absolute DOF it loads
+    wheels = [d.channel for d in rig.dofs if d.name.endswith("WHEEL")]
+    with emu.DynamixelBus(ids=[d.channel for d in rig.dofs]) as bus:
+        for i in wheels:
+            bus.servos[i].table[11] = 1  # velocity mode, as the last (honest) run left them
+        mp = MotorProcess(rig.with_overrides(port=bus.path), 50)
+        try:
+            mp.start()
+            raise AssertionError("the motor process started")
+        except DriverError as e:
+            msg = str(e)
+        finally:
+            mp.terminate()
+        velocity_goals = [w for w in bus.writes if w[1] in (104, 116) and w[0] in wheels]
+        modes = {i: bus.servos[i].mode for i in wheels}
+    assert "velocity mode" in msg and "LEFTWHEEL" in msg and 'kind = "absolute"' in msg
+    assert velocity_goals == [] and modes == {i: 1 for i in wheels}  # nothing was sent to them
+    # the rig's own word wins: a servo re-purposed as a joint on purpose
+    declared = parse_rig(text.replace("min = -200", "min = 0").replace("[dof.LEFTWHEEL]", '[dof.LEFTWHEEL]\nkind = "absolute"')
+                         .replace("[dof.RIGHTWHEEL]", '[dof.RIGHTWHEEL]\nkind = "absolute"'), tampered)
+    with emu.DynamixelBus(ids=[d.channel for d in declared.dofs]) as bus:
+        for i in wheels:
+            bus.servos[i].table[11] = 1
+        with MotorProcess(declared.with_overrides(port=bus.path), 50) as mp:
+            mp.send(np.array([0.5] * 10))
+            time.sleep(0.1)
+        assert all(bus.servos[i].mode == 3 for i in wheels)

@@ -68,6 +68,7 @@ class DofRig:
     max_accel: float = 20.0
     lo: float = 0.0  # effective normalized limits: plan's AND rig's
     hi: float = 1.0
+    kind_declared: bool = False  # the rig itself says `kind` (and the plan agrees): the hardware's word
 
     def __post_init__(self) -> None:
         # what the motor layer relies on, whoever builds the rig (parse_rig reports
@@ -380,7 +381,7 @@ def _check_dof(c: _Checker, t: str, name: str, tbl: dict, plan: Plan, d: int, dr
     rest = float(plan.dof_rest[d]) if kind == ABSOLUTE else 0.0
     return DofRig(name=name, kind=kind, rest=float(np.clip(rest, lo_eff, hi_eff)) if kind == ABSOLUTE else float(np.clip(0.0, lo_eff, hi_eff)),
                   channel=int(channel), min=float(vmin), max=float(vmax), invert=invert, max_speed=float(speed),
-                  max_accel=float(accel), lo=lo_eff, hi=hi_eff)
+                  max_accel=float(accel), lo=lo_eff, hi=hi_eff, kind_declared="kind" in tbl)
 
 
 def _check_units(c: _Checker, t: str, driver: str, kind: int, v: float, key: str) -> None:

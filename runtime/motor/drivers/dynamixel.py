@@ -14,8 +14,11 @@ Control table (X-series): Operating Mode 11 (1 = velocity, 3 = position; EEPROM,
 writable only while torque is off), Torque Enable 64, Goal Velocity 104 (4 bytes,
 signed), Goal Position 116 (4 bytes), Present Position 132 (4 bytes).
 
-Start-up per servo: Ping; Torque Enable 0; Operating Mode (3 for absolute DOFs,
-1 for relative ones); Torque Enable 1. Each frame: one Sync Write (0x83) of Goal
+Start-up per servo: Ping; Read Operating Mode; Torque Enable 0; Operating Mode
+(3 for absolute DOFs, 1 for relative ones); Torque Enable 1. A servo found in
+velocity mode -- a wheel, as a previous run left it -- that the program now
+calls absolute is refused unless the rig itself declares `kind = "absolute"`:
+a plan re-marking a wheel must not make the watchdog hold it at speed. Each frame: one Sync Write (0x83) of Goal
 Position for the absolute DOFs and one of Goal Velocity for the relative DOFs.
 Kill: Goal Velocity 0 to the wheels, then Torque Enable 0 to every servo.
 Every so often one servo's Present Position is read; its status packet is
@@ -28,6 +31,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+
+from animotion.diagnostics import DriverError
 
 from .base import Driver, ReplyWait
 
@@ -216,11 +221,21 @@ class DynamixelDriver(Driver):
             st = self._transact(dxl_id, ping(dxl_id))
             if st is not None and len(st.params) >= 2:
                 self.models[dxl_id] = st.params[0] | st.params[1] << 8
+            self._check_mode(d, dxl_id)
             mode = MODE_VELOCITY if self.relative[d] else MODE_POSITION
             self._transact(dxl_id, write(dxl_id, ADDR_TORQUE_ENABLE, b"\x00"))
             self._transact(dxl_id, write(dxl_id, ADDR_OPERATING_MODE, bytes((mode,))))
             self._transact(dxl_id, write(dxl_id, ADDR_TORQUE_ENABLE, b"\x01"))
         self.silent = len(self.silent_ids) == len(self.ids) and bool(self.ids)
+
+    def _check_mode(self, d: int, dxl_id: int) -> None:
+        """The servo's own operating mode is the hardware's word on what it is."""
+        st = self._transact(dxl_id, read(dxl_id, ADDR_OPERATING_MODE, 1))
+        dof = self.rig.dofs[d]
+        if st is not None and st.params[:1] == bytes((MODE_VELOCITY,)) and self.absolute[d] and not dof.kind_declared:
+            raise DriverError(f"dynamixel: ID {dxl_id} ({dof.name}) is in velocity mode, a wheel, but the program says"
+                              f" {dof.name} is absolute; refusing to drive it (a stale or edited plan?). If the servo"
+                              f" really is a joint now, say kind = \"absolute\" in [dof.{dof.name}] of {self.rig.path}")
 
     # ------------------------------------------------------------ frames
     def encode_frame(self, dev: np.ndarray, rate: np.ndarray) -> bytes:
