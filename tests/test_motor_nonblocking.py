@@ -21,6 +21,7 @@ from animotion.runtime.motor.process import MotorProcess
 from animotion.runtime.motor.rig import load_rig
 from emulators.lines import LineBoard
 from emulators.plans import pet_plan
+from test_motor_process import wait_for
 
 ROOT = Path(__file__).parent.parent
 LINE_RIG = ROOT / "examples/rigs/pet-line.toml"
@@ -31,15 +32,6 @@ ACCEL = 4.0  # pet-line.toml: the wheels' max_accel, /s^2
 
 def max_gap(stamps: list[float]) -> float:
     return max((b - a for a, b in zip(stamps, stamps[1:])), default=float("inf"))
-
-
-def wait_for(pred, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def test_stopped_parent_and_a_flooding_board_still_get_the_wheels_to_0():
