@@ -102,6 +102,11 @@ class Driver:
         if self.write(self.encode_frame(dev, np.nan_to_num(np.asarray(rate, dtype=np.float64)))):
             self.last_sent = dev.copy()
             self.frames_sent += 1
+        else:
+            self.frame_dropped()
+
+    def frame_dropped(self) -> None:
+        """The port did not take the last encoded frame: forget what encoding it assumed went out."""
 
     def tick(self) -> bool:
         """Reopen a lost port when due; True when it came back (the caller then ramps

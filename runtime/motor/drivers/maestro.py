@@ -170,6 +170,9 @@ class MaestroDriver(Driver):
             self.replies.expect("errors")
         return bytes(out)
 
+    def frame_dropped(self) -> None:
+        self.speeds[:] = -1  # the Set Speeds of a dropped frame never arrived: send them again
+
     def poll(self) -> None:
         if self.port is None:
             return

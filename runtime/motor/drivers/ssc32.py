@@ -34,14 +34,18 @@ class Ssc32Driver(Driver):
         super().__init__(rig, rate, **kw)
         self.t_ms = int(min(65535, max(1, round(self.period * 1000))))
         self._first = True
+        self._was_first = True
 
     def start_up(self) -> None:
         self._first = True
 
     def encode_frame(self, dev: np.ndarray, rate: np.ndarray) -> bytes:
         t = None if self._first else self.t_ms
-        self._first = False
+        self._was_first, self._first = self._first, False
         return group_move(zip(self.channels, dev), t)
+
+    def frame_dropped(self) -> None:
+        self._first = self._was_first  # the first move (without T) did not get out: the next one is first
 
     def kill(self) -> None:
         super().kill()  # wheels to their neutral pulse at once
