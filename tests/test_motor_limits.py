@@ -124,15 +124,19 @@ def decode(driver: str, data: bytes, channels) -> list[dict[int, int]]:
 
 
 class RecordingPort(Port):
-    """A real loop:// port that also keeps every byte written (the port closes at the end)."""
+    """A real loop:// port that also keeps every byte it took (the port closes at the end).
+    Nobody answers on loop://: the echo is dropped, so its buffer never fills."""
 
     def __init__(self):
         super().__init__("loop://", 115200)
         self.sent = bytearray()
 
     def write(self, data: bytes) -> bool:
-        self.sent += data
-        return super().write(data)
+        ok = super().write(data)
+        if ok:
+            self.sent += data
+        self.flush_input()
+        return ok
 
 
 UNITS = {"maestro": (1, 16383), "dynamixel": (-(2**20), 2**20), "ssc32": (500, 2500), "line": (-(10**6), 10**6)}
@@ -153,7 +157,9 @@ def rigs(draw):
         l1 = draw(st.floats(*rng))
         l2 = draw(st.floats(*rng))
         lo, hi = min(l1, l2), max(l1, l2)
-        rest = draw(st.floats(lo, hi)) if k == 0 else min(max(0.0, lo), hi)
+        if k == 1:  # a wheel's limits always contain 0 (a rig that excludes it is refused)
+            lo, hi = min(lo, 0.0), max(hi, 0.0)
+        rest = draw(st.floats(lo, hi)) if k == 0 else 0.0
         dofs.append(DofRig(f"D{d}", k, rest, d, float(a), float(b), draw(st.booleans()),
                            draw(st.floats(0.01, 100.0)), draw(st.floats(0.01, 1000.0)), lo, hi))
     model = "mini12" if driver == "maestro" else None
