@@ -89,6 +89,7 @@ def in_tmp(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # a mutant's `log = "x"` must not litter the repository
     # the pet's robot block (the rigs' DOFs) with one small behaviour: quick to compile
     robot = re.search(r"^robot pet \{.*?^\}", (ROOT / "library/pet.act").read_text(), re.M | re.S).group(0)
+    robot = re.sub(r"^\s*idle .*$", "", robot, flags=re.M)  # its idle behaviour is not in this small program
     (tmp_path / "pet.act").write_text(robot + """
 action WIGGLE { (NECK, 0.4, 0.6, rsin) (LEFTWHEEL, -0.3, 0.3, rsin) (RIGHTWHEEL, -0.3, 0.3, rsin) }
 behaviour HAPPY { [WIGGLE, 1.0] }

@@ -91,7 +91,15 @@ class Bus:
 
     def reader(self, name: str, kind: type, qos: Qos, on_data: Callable[[DataReader], None] | None = None) -> DataReader:
         """`on_data(reader)` runs on a DDS thread as samples arrive (for time stamps taken on arrival)."""
-        listener = Listener(on_data_available=on_data) if on_data is not None else None
+        listener = None
+        if on_data is not None:
+            def arrived(reader: DataReader | None) -> None:
+                # Cyclone may call the listener before (or after) the Python reader exists,
+                # handing None: those samples wait for the next call, or are gone with it
+                if reader is not None:
+                    on_data(reader)
+
+            listener = Listener(on_data_available=arrived)
         return DataReader(self.participant, self.topic(name, kind), qos=qos, listener=listener)
 
 
