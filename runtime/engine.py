@@ -135,6 +135,7 @@ class Runtime:
         # `_pending` is the time of the first event it has not seen yet (None: not known).
         self._present = 0
         self._pending: float | None = None
+        self._computed = 0  # calls of compute_at (a step that made one does no rebuild slice)
         if self.filtering:
             from .filterbank import FilterBank, FilterStream
 
@@ -158,6 +159,7 @@ class Runtime:
     def compute_at(self, t: np.ndarray, out: np.ndarray | None = None, before: float | None = None) -> Frames:
         """Unfiltered frames at the sorted times t (any times: the motion is a function of time)."""
         D, B = self.plan.n_dofs, self.plan.n_behaviours
+        self._computed += 1
         x = np.empty((len(t), D)) if out is None else out
         act = np.empty((len(t), B))
         gains = np.empty((len(t), 8)) if self.filtering else None
@@ -226,9 +228,11 @@ class Runtime:
             if self._pending < n / self.rate:  # a scheduled (or drive's) event has happened: it enters now
                 self._enter(n)
             if self._coarse is not None:
+                computed = self._computed
                 fr = self._ahead(n)
                 i = n - self._block_start
                 y = self._coarse.at(n, fr.x[i], fr.gains[i])
+                self._coarse.work(n, busy=self._computed != computed)  # a command's rebuild, a slice a frame
             else:
                 y = self._stream.next()
         else:

@@ -22,7 +22,7 @@ held signal and streaming with a known future reproduces the offline result.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -120,7 +120,11 @@ class FilterBank:
         one product buffer, so a batch reuses them from window to window instead of
         allocating a full-size temporary per tap.
         """
-        out = [p]
+        return [p, *self.iter_levels(p, scratch)]
+
+    def iter_levels(self, p: np.ndarray, scratch: list[np.ndarray] | None = None) -> Iterator[np.ndarray]:
+        """G_1 .. G_7 of `levels(p)`, one level per iteration (a stream spreads a rebuild's
+        cascade over several frames this way)."""
         cur = p
         for k, ((offs, w), width) in enumerate(zip(self.taps, self.widths)):
             n = len(cur) - 2 * width
@@ -132,9 +136,8 @@ class FilterBank:
             for o, wt in zip(offs[1:], w[1:]):
                 np.multiply(cur[width + o : width + o + n], wt, out=tmp)
                 nxt += tmp
-            out.append(nxt)
+            yield nxt
             cur = nxt
-        return out
 
     def _scratch(self, rows: int, shape: tuple[int, ...]) -> list[np.ndarray]:
         """Buffers for `levels` of windows up to `rows` rows: one per level and one product."""

@@ -113,6 +113,30 @@ def switch_blends(
     return levels, out
 
 
+PREFETCH = 128  # source frames a deferred rebuild fetches per work item
+LEVELS_PER_ITEM = 2  # cascade levels a deferred rebuild computes per work item
+
+
+class _Deferred:
+    """A rebuild in progress: the switch happens at frame `deadline`; until then the stream
+    keeps handing out its old prediction while `work()` fetches the new source and runs the
+    cascade a slice at a time.  `first`: the frame of the first change it takes in (later
+    ones restart it), `stale`: the first frame whose source changed."""
+
+    def __init__(self, first: int, deadline: int, stale: int, lo: int, stop: int) -> None:
+        self.first, self.deadline, self.stale, self.lo = first, deadline, stale, lo
+        self.ranges = [(a, min(a + PREFETCH, stop)) for a in range(lo, stop, PREFETCH)]
+        self.xs: list[np.ndarray] = []  # source frames lo .. (fetched so far)
+        self.cs: list[np.ndarray] = []  # their gain coefficients (callable gains only)
+        self.levels: list[np.ndarray] = []  # G_0 (the window), G_1 .. as computed
+        self.cascade = None  # the iterator computing G_1 .. G_7
+
+    def remaining(self, n_levels: int) -> int:
+        """Work items left (fetches, then cascade slices)."""
+        left = n_levels + 1 - max(1, len(self.levels))
+        return len(self.ranges) + -(-left // LEVELS_PER_ITEM)
+
+
 class FilterStream:
     """Zero-delay streaming filter over a deterministic source.
 
@@ -151,6 +175,7 @@ class FilterStream:
         # at a pending change: emitted f - 1, predicted f, and the levels (with offsets) at f - 1 and f
         self._old: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._stale: int | None = None  # a pending change's first changed frame, if before it
+        self._deferred: _Deferred | None = None  # a rebuild spread over the frames before its switch
         self._built = False
         m, n = self.block, bank.n_levels
         # While the current block starts at frame a, G_k is known for frames < a + lead[k]:
@@ -174,6 +199,16 @@ class FilterStream:
         return self._lead[0]
 
     @property
+    def switch_frame(self) -> int | None:
+        """The frame a deferred change switches at (None: none pending)."""
+        return None if self._deferred is None else self._deferred.deadline
+
+    @property
+    def pending_work(self) -> int:
+        """Work items a deferred change still needs before its switch (0: none)."""
+        return 0 if self._deferred is None else self._deferred.remaining(self.bank.n_levels)
+
+    @property
     def gains(self) -> Union[GainSource, np.ndarray]:
         return self._gains_arg
 
@@ -187,7 +222,7 @@ class FilterStream:
     # ------------------------------------------------------------ public
     def next(self) -> np.ndarray:
         """The filtered frame `frame` (all D DOFs), then advance."""
-        self.prime()
+        self._due()
         row = self._take(self._frame)
         self._last = row
         self._frame += 1
@@ -198,7 +233,7 @@ class FilterStream:
 
         For a caller that combines the levels itself, with gains and G_0 of another rate:
         its output is sum_k c_k levels[k] + offset.  Unfiltered DOFs get offsets 0."""
-        self.prime()
+        self._due()
         n = self._frame
         row = self._take(n)  # also retires finished blends
         levels = self._levels_at(n, blended=True)
@@ -207,7 +242,7 @@ class FilterStream:
         self._frame += 1
         return levels, off
 
-    def invalidate(self, frame: int | None = None, stale_from: int | None = None) -> None:
+    def invalidate(self, frame: int | None = None, stale_from: int | None = None, defer: int = 0) -> None:
         """The source (and/or gains) is about to change for all frames >= frame (= self.frame).
 
         Call it before making the change: the stream records its current prediction for
@@ -216,23 +251,63 @@ class FilterStream:
         `stale_from`: the change began earlier, at that frame (a caller that hands out frames
         ahead of its own output, like the coarse bands): the rebuild fetches the source's past
         from there again instead of keeping what it had.
+        `defer` > 0: switch `defer` frames later, at `switch_frame`; until then the old
+        prediction goes on and `work()` spreads the rebuild over the frames in between.  A
+        change while one is deferred restarts it (both are taken in together) and moves the
+        switch to `defer` frames after it, but never past 2 · defer after the first.
         """
         f = self._frame if frame is None else int(frame)
         if f != self._frame:
             raise ValueError(f"invalidate({f}): the next frame to output is {self._frame}")
         if not self._built or self._last is None:  # nothing emitted yet: nothing to keep continuous
-            self._built, self._old, self._blend, self._lblend = False, None, None, None
+            self._built, self._old, self._blend, self._lblend, self._deferred = False, None, None, None, None
             return
         if self._old is not None:  # a second change before next(): make the first one now
             self._switch()
-        self._stale = None if stale_from is None else max(1, int(stale_from))
-        predicted = self._take(f)
-        self._old = (self._last, predicted, self._levels_at(f - 1, True), self._levels_at(f, True))
+        d = self._deferred
+        if d is not None and f >= d.deadline:  # its switch is due at this very frame: make it
+            self._finish()
+            d = None
+        stale = f if stale_from is None else min(f, max(1, int(stale_from)))
+        if d is not None:  # taken in together with the deferred one
+            stale = min(stale, d.stale)
+        if defer > 0:
+            defer = int(defer)
+            if 2 * defer > 7 * self.block:
+                # the old prediction's frames before the switch must not read the source
+                # fetched after the change (7 blocks of pipeline lie between them)
+                raise ValueError(f"defer = {defer} frames: at most {7 * self.block // 2} with blocks of {self.block}")
+            first = f if d is None else d.first
+            deadline = min(f + defer, first + 2 * defer)
+            lo = max(stale, deadline - 1 - self.bank.lookahead)
+            self._deferred = _Deferred(first, deadline, stale, lo, deadline + self._lead[0])
+            return
+        self._deferred = None
+        self._stale = None if stale_from is None and d is None else stale
+        self._record_old(f)
+
+    def work(self, items: int = 1) -> int:
+        """Do up to `items` slices of a deferred rebuild (each one source fetch or a couple of
+        cascade levels); returns the items left.  Changes no output: what is not done by the
+        switch is done then."""
+        d = self._deferred
+        while d is not None and items > 0 and self._work_item(d):
+            items -= 1
+        return self.pending_work
 
     def prime(self) -> None:
-        """Do the work the next next() would do first (fill or rebuild the look-ahead) now."""
+        """Do the work the next next() would do first (fill or rebuild the look-ahead) now,
+        and all of a deferred rebuild's slices (its switch still comes at its frame)."""
+        self._due()
+        if self._deferred is not None:
+            self.work(self.pending_work)
+
+    def _due(self) -> None:
+        """What must happen before frame `frame` is output: the first fill, or a change's switch."""
         if not self._built:
             self._rebuild(self._frame)
+        elif self._deferred is not None and self._frame >= self._deferred.deadline:
+            self._finish()
         elif self._old is not None:
             self._switch()
 
@@ -334,13 +409,22 @@ class FilterStream:
         return y
 
     # ------------------------------------------------------------ blocks
-    def _rebuild(self, f: int) -> np.ndarray:
+    def _rebuild(self, f: int, pre: tuple | None = None) -> np.ndarray:
         """(Re)start the cascade with the block at output frame f, from the current source.
 
         Frames < f come from the ring (the source is unchanged there) or, at f = 0, are
-        held at frame 0.  Returns the (unblended) output at frame f - 1.
+        held at frame 0.  `pre`: the levels and coefficients a deferred rebuild computed
+        already.  Returns the (unblended) output at frame f - 1.
         """
-        bank, m, lead = self.bank, self.block, self._lead
+        if pre is None:
+            window, c_prev, c_new = self._gather(f)
+            pre = (self.bank.levels(window), c_prev, c_new)
+        return self._install(f, *pre)
+
+    def _gather(self, f: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """The window of source frames [f - 1 - lookahead, f + lead[0]) a rebuild at f filters,
+        and the coefficients at f - 1 and from f on (None for constant gains)."""
+        bank, lead = self.bank, self._lead
         h = bank.lookahead
         new = self._fetch(f, f + lead[0])
         if not self._built:
@@ -349,14 +433,32 @@ class FilterStream:
         if f == 0:
             past = np.repeat(new[:1], h + 1, axis=0)
         else:
-            p = (f - 1 - h - lead[0]) % self._cap
-            past = self._ring[p : p + h + 1, 0]
             stale = self._stale if self._stale is not None and self._stale < f else None
-            if stale is not None:  # the source changed there too: fetch it again
-                past = past.copy()
-                a = max(stale, f - 1 - h)
-                past[a - (f - 1 - h) :] = self._fetch(a, f)
-        lv = bank.levels(np.concatenate([past, new]))  # x = frames [f - 1 - h, f + lead[0])
+            a = f if stale is None else max(stale, f - 1 - h)  # the source changed there too: fetch it again
+            past = self._ring_source(f - 1 - h, a)
+            if a < f:
+                past = np.concatenate([past, self._fetch(a, f)])
+        if self._const is not None:
+            return np.concatenate([past, new]), None, None
+        c_new = self._gains(f, f + lead[0])
+        if f == 0:  # frame -1 takes frame 0's gains
+            c_prev = c_new[:1]
+        elif self._cring_filled and stale is None:  # unchanged before f, as promised
+            p = (f - 1 - lead[0]) % self._cap
+            c_prev = self._cring[p : p + 1].copy()
+        else:  # the gains were constant until now
+            c_prev = self._gains(f - 1, f)
+        return np.concatenate([past, new]), c_prev, c_new
+
+    def _ring_source(self, start: int, stop: int) -> np.ndarray:
+        """The source frames start..stop-1 kept in the ring (G_0), a copy."""
+        p = (start - self._lead[0]) % self._cap
+        return self._ring[p : p + max(0, stop - start), 0].copy()
+
+    def _install(self, f: int, lv: list[np.ndarray], c_prev: np.ndarray | None, c_new: np.ndarray | None) -> np.ndarray:
+        """Put a rebuild's levels (of the window at f) and coefficients into the ring and
+        combine the first block; returns the output at f - 1."""
+        bank, m, lead = self.bank, self.block, self._lead
         for k, g in enumerate(lv):
             first = f - 1 - bank.reach[k]
             self._put(k, first - lead[k], g[: f + lead[k] - first])  # frames < f + lead[k]
@@ -364,14 +466,7 @@ class FilterStream:
         if self._const is not None:
             c = self._const
         else:
-            c_new = self._gains(f, f + lead[0])
             p = (f - 1 - lead[0]) % self._cap
-            if f == 0:  # frame -1 takes frame 0's gains
-                c_prev = c_new[:1]
-            elif self._cring_filled and stale is None:  # unchanged before f, as promised
-                c_prev = self._cring[p : p + 1]
-            else:  # the gains were constant until now
-                c_prev = self._gains(f - 1, f)
             self._put(slice(None), f - 1 - lead[0], np.concatenate([c_prev, c_new]), self._cring)
             c = self._cring[p : p + m + 1]
         self._cring_filled = self._const is None
@@ -379,6 +474,47 @@ class FilterStream:
         self._a, self._y = f, y[1:]
         self._built = True
         return y[0]
+
+    def _work_item(self, d: _Deferred) -> bool:
+        """One slice of a deferred rebuild: a source fetch, or a few cascade levels. False: all done."""
+        if d.ranges:
+            a, b = d.ranges.pop(0)
+            d.xs.append(self._fetch(a, b))
+            if self._const is None:
+                d.cs.append(self._gains(a, b))
+            return True
+        if not d.levels:  # the window: the kept past, then the new source
+            h, f = self.bank.lookahead, d.deadline
+            d.levels = [np.concatenate([self._ring_source(f - 1 - h, d.lo), *d.xs])]
+            d.cascade = self.bank.iter_levels(d.levels[0])
+        if len(d.levels) > self.bank.n_levels:
+            return False
+        for _ in range(LEVELS_PER_ITEM):
+            nxt = next(d.cascade, None)
+            if nxt is not None:
+                d.levels.append(nxt)
+        return True
+
+    def _finish(self) -> None:
+        """A deferred change's switch, at its frame: the rest of its work, then the blend."""
+        d = self._deferred
+        while self._work_item(d):
+            pass
+        self._deferred = None
+        f = self._frame
+        pre = None
+        if self._const is None:
+            c = np.concatenate(d.cs)
+            pre = (d.levels, c[f - 1 - d.lo : f - d.lo], c[f - d.lo :])
+        else:
+            pre = (d.levels, None, None)
+        self._record_old(f)
+        self._switch(pre)
+
+    def _record_old(self, f: int) -> None:
+        """Keep what the stream was going to output at f (and output at f - 1), before a change."""
+        predicted = self._take(f)
+        self._old = (self._last, predicted, self._levels_at(f - 1, True), self._levels_at(f, True))
 
     def _advance(self) -> None:
         """The next block: extend levels 1..7 and the source by `block` frames, combine `block` outputs."""
@@ -405,14 +541,14 @@ class FilterStream:
         self._y = self._output(g, c)
         self._a = a
 
-    def _switch(self) -> None:
+    def _switch(self, pre: tuple | None = None) -> None:
         """Rebuild from the changed source and blend from the old prediction to the new."""
         old = self._old
         self._old = None
         # older offsets are part of the old prediction, hence of the new ones
         self._blend = self._lblend = None
         f = self._frame
-        new_prev = self._rebuild(f)
+        new_prev = self._rebuild(f, pre)
         self._stale = None
         new = (new_prev, self._y[0], self._levels_at(f - 1), self._levels_at(f))
         coeffs = (self._coeff_at(f - 1), self._coeff_at(f))

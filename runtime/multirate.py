@@ -23,12 +23,21 @@ import numpy as np
 
 from .filterbank import FilterBank, FilterStream, gains_to_coeffs
 
-COARSE_RATE = 120.0  # Hz: the bands' grid above it (4 samples per 1/30 s tap)
+COARSE_RATE = 120.0  # Hz: the bands' grid (4 samples per 1/30 s tap)
+COARSE_FROM = 60.0  # Hz: runtimes faster than this filter their bands on the grid
+# A change switches the bands DEFER_GRID grid frames (25 ms) after it, or DEFER_FRAMES output
+# frames at low rates, its rebuild (~14 slices of <= 0.5 ms) spread over the frames between:
+# longer would lag the low bands behind a command more (a fast move filtered LUGUBRIOUS
+# is 0.07 off 30 Hz's after 80 ms), shorter would crowd the slices into fewer frames.
+DEFER_GRID = 3
+DEFER_FRAMES = 8
 
 
 def uses_coarse_grid(rate: float) -> bool:
-    """Runtimes faster than the grid filter their bands on it."""
-    return rate > COARSE_RATE
+    """Runtimes faster than COARSE_FROM filter their bands on the grid: there a rebuild
+    after a command is spread over the frames before its switch (at 100 Hz the per-frame
+    bank's rebuild of 850 frames took one 7 ms step)."""
+    return rate > COARSE_FROM
 
 
 def catmull_rom(phi: np.ndarray) -> np.ndarray:
@@ -63,6 +72,8 @@ class CoarseBands:
         self.stream_pass = np.flatnonzero(~np.asarray(mask, dtype=bool))
         self._nodes: list[np.ndarray] = []  # [8, D]: G_1 .. G_7 and the output offset, grid frames _base ..
         self._base = 0
+        #: grid frames between a change and its switch
+        self.defer = max(DEFER_GRID, math.ceil(DEFER_FRAMES * COARSE_RATE / self.rate))
 
     def need(self, n: int) -> int:
         """The last grid frame output frame n reads."""
@@ -71,8 +82,23 @@ class CoarseBands:
     def invalidate(self, since: float) -> None:
         """The motion changes after time `since` (call before it does). Grid frames after it
         that were already pulled stay as they were handed out, but the new prediction
-        re-reads the motion there."""
-        self.stream.invalidate(self.stream.frame, stale_from=math.floor(since * COARSE_RATE + 1e-9) + 1)
+        re-reads the motion there.  The switch comes `defer` grid frames later (see
+        FilterStream.invalidate); `work()` spreads the rebuild over the frames before it."""
+        stale = math.floor(since * COARSE_RATE + 1e-9) + 1
+        self.stream.invalidate(self.stream.frame, stale_from=stale, defer=self.defer)
+
+    def work(self, n: int, busy: bool = False) -> None:
+        """After output frame n: one share of a pending rebuild, so that it is done by the
+        output frame that pulls its switch.  `busy`: this frame computed motion already —
+        skip it while the other frames left can take the work.  Changes no output."""
+        left = self.stream.pending_work
+        if not left:
+            return
+        # output frames after n that still come before the one pulling the switch frame
+        frames = max(1, math.ceil((self.stream.switch_frame - 2) * self.rate / COARSE_RATE - 1e-9) - n - 1)
+        if busy and left < frames:
+            return
+        self.stream.work(-(-left // frames))
 
     def pull(self) -> np.ndarray:
         """The next grid frame: [8, D] = levels G_1 .. G_7 with their offsets, then the output offset."""

@@ -82,3 +82,117 @@ def test_catmull_rom_interpolates_and_is_c1():
     left = (catmull_rom(np.array([1.0]))[0] - catmull_rom(np.array([1.0 - eps]))[0]) @ nodes[:4] / eps
     right = (catmull_rom(np.array([eps]))[0] - catmull_rom(np.array([0.0]))[0]) @ nodes[1:] / eps
     assert abs(left - right) < 1e-4
+
+
+BURST = """
+robot r { dof NECK absolute rest 0.5  dof TAIL absolute rest 0.5 }
+filter NERVOUS gains 2.0 2.0 1.6 1.3 1.0 1.0 1.0
+filter LUGUBRIOUS gains 0.5 0.7 1.0 1.6 2.0 2.0 1.5
+input lean.x follow 0.2 s
+action SWAY tempo 0.7 { (NECK, 0.2, 0.8, rsin), (TAIL, 0.3, 0.7, rcos) }
+action LEAN { (NECK, 0.1, 0.9, lean.x) }
+behaviour CALM group mood rise 0.4 s { [SWAY, 1.0] }
+behaviour ALERT group mood rise 0.2 s filter NERVOUS { [SWAY, 0.5], [LEAN, 1.0] }
+scene burst {
+    at 0 s CALM
+    at 1 s ALERT
+    at 1.01 s set lean.x 0.9
+    at 1.02 s set lean.x 0.1
+    at 1.5 s CALM
+    at 1.52 s set lean.x 0.6
+    at 2.5 s ALERT
+}
+"""
+LIVE = {1.0: [C.Select("ALERT")], 1.01: [C.SetInput("lean.x", 0.9)], 1.02: [C.SetInput("lean.x", 0.1)],
+        1.5: [C.Select("CALM")], 1.52: [C.SetInput("lean.x", 0.6)], 2.5: [C.Select("ALERT")]}
+
+
+@pytest.fixture(scope="module")
+def burst():
+    result = compile_source(BURST, "<burst>")
+    assert result.plan is not None, [d.message for d in result.diagnostics]
+    return result.plan
+
+
+@pytest.mark.parametrize("rate", [1000.0, 100.0])
+def test_commands_closer_than_the_switch_delay_are_taken_in_together_and_batch_agrees(burst, rate):
+    """Commands a few ms apart arrive while a rebuild is deferred: it restarts with each, and
+    the switch (at most 2 delays after the first) is where the batch render puts it."""
+    assert uses_coarse_grid(rate)
+    seconds = 4.0
+    rt = Runtime(burst, rate=rate, behaviour="CALM", filter="LUGUBRIOUS")
+    times = {round(t * rate): cmds for t, cmds in LIVE.items()}
+    assert len(times) == len(LIVE)  # each command after its own frame
+    live, switches = [], []
+    for i in range(int(seconds * rate)):
+        live.append(rt.step())
+        if rt._stream.switch_frame is not None:
+            switches.append(rt._stream.switch_frame)
+        for cmd in times.get(i, []):
+            rt.command(cmd)
+    live = np.array(live)
+    batch = render(burst, scene="burst", duration=seconds, rate=rate, filter="LUGUBRIOUS").values
+    np.testing.assert_allclose(batch, live, atol=1e-9, rtol=0)
+    scene = Runtime(burst, rate=rate, scene="burst", filter="LUGUBRIOUS")
+    np.testing.assert_allclose([scene.step() for _ in range(len(live))], live, atol=1e-9, rtol=0)
+    # three bursts, so three distinct switches: the commands of a burst were merged
+    assert len(set(switches)) >= 3
+    # position and velocity stay continuous through the merged switches: the filtered
+    # motion's largest acceleration is the unfiltered motion's (the input's own ease),
+    # where a velocity step at a switch would give ~rate x the step
+    raw = render(burst, scene="burst", duration=seconds, rate=rate).values
+    accel = np.abs(np.diff(live, 2, axis=0)).max() * rate * rate
+    assert accel < 1.2 * np.abs(np.diff(raw, 2, axis=0)).max() * rate * rate
+
+
+@pytest.mark.parametrize("rate", [1000.0, 100.0])
+def test_a_commands_rebuild_is_spread_over_the_frames_before_its_switch(burst, rate):
+    """No single step evaluates the ~1150 grid frames of new future a command needs: each
+    evaluates at most a slice, and the slices together are the whole rebuild."""
+    rt = Runtime(burst, rate=rate, behaviour="CALM", filter="NERVOUS")
+    rt.prime()
+    for _ in range(int(rate)):
+        rt.step()
+    per_step: list[int] = []
+    orig = rt.compute_at
+
+    def counting(t, out=None, before=None):
+        per_step[-1] += len(t)
+        return orig(t, out, before)
+
+    rt.compute_at = counting
+    rt.command(C.Select("ALERT"))
+    for _ in range(int(0.3 * rate)):
+        per_step.append(0)
+        rt.step()
+    assert sum(per_step) > rt._bank.lookahead  # the new 8.5 s of future were evaluated ...
+    assert max(per_step) <= 3 * 128 + 64, per_step[:20]  # ... a few slices a step (at 100 Hz, 8 steps)
+    if rate == 1000.0:
+        assert max(per_step) <= 128 + 64, per_step[:30]  # one slice, or one refill and a slice
+    assert rt._stream.switch_frame is None  # and it has switched
+
+
+def test_work_and_prime_change_no_output(burst):
+    """Slices done early (prime) or late (all at the switch) give the same frames."""
+    def run(mode: str) -> np.ndarray:
+        rt = Runtime(burst, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+        out = []
+        for i in range(2500):
+            out.append(rt.step())
+            if i == 1200:
+                rt.command(C.Select("ALERT"))
+                if mode == "prime":
+                    rt.prime()
+                    assert rt._stream.pending_work == 0 and rt._stream.switch_frame is not None
+        return np.array(out)
+
+    paced, primed = run("paced"), run("prime")
+    lazy_rt = Runtime(burst, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+    lazy_rt._coarse.work = lambda n, busy=False: None  # every slice at the switch
+    lazy = []
+    for i in range(2500):
+        lazy.append(lazy_rt.step())
+        if i == 1200:
+            lazy_rt.command(C.Select("ALERT"))
+    np.testing.assert_array_equal(paced, primed)
+    np.testing.assert_array_equal(paced, np.array(lazy))
