@@ -10,9 +10,10 @@ the motion at the frame itself: unit gains still return the motion bit for bit, 
 grid instant the output is exactly the coarse bank's.
 
 Why: a rebuild after a command evaluates ~1100 grid frames instead of ~8700 output frames
-at 1 kHz, and the cascade runs 8x fewer frames.  The switch to a new prediction happens at
-the stream's next grid frame (the frames already handed to the interpolation stay as
-they were), the same frame for a scene event and for the same command given live.
+at 1 kHz, and the cascade runs 8x fewer frames.  The switch to a new prediction happens
+`defer` grid frames after the stream's next one (the frames already handed to the
+interpolation stay as they were), the same frame for a scene event and for the same command
+given live; the rebuild is done in slices over the frames in between (`work`).
 """
 from __future__ import annotations
 

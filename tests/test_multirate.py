@@ -1,6 +1,7 @@
-"""Above 120 Hz the filter's bands run on a 120 Hz grid and are interpolated to the frames
+"""Above 60 Hz the filter's bands run on a 120 Hz grid and are interpolated to the frames
 (runtime/multirate.py): measured through the whole runtime, the response is the bank's,
-30 Hz and 1 kHz agree exactly at shared instants, and a command costs a fraction."""
+30 Hz and 1 kHz agree exactly at shared instants, and a command costs a fraction, spread
+over the frames before its switch."""
 import numpy as np
 import pytest
 
