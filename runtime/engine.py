@@ -236,15 +236,16 @@ class Runtime:
             else:
                 y = self._stream.next()
         else:
-            if self._block_x is None or not (self._block_start <= n < self._block_start + len(self._block_x)):
-                self._block_start, self._block_x = n, self.compute(n, n + self._refill()).x
-            y = self._block_x[n - self._block_start]
+            i = n - self._block_start
+            if self._block_x is None or not 0 <= i < len(self._block_x):
+                self._block_start, self._block_x, i = n, self.compute(n, n + self._refill()).x, 0
+            y = self._block_x[i].copy()  # the block is float64 and ours: a copy is the caller's
         self.time = n / self.rate
         self.frame = n + 1
         if n % 4096 == 4095:  # keep a long puppet session's command history bounded
             keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
             self.timeline.forget_before(self.time - keep)
-        return np.array(y, dtype=np.float64)
+        return y  # a fresh float64[D]: the filter paths make one too
 
     def _enter(self, n: int, since: float | None = None) -> None:
         """Events have entered the look-ahead at frame n, the first at time `since` (default:

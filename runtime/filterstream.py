@@ -123,12 +123,13 @@ class _Deferred:
     cascade a slice at a time.  `first`: the frame of the first change it takes in (later
     ones restart it), `stale`: the first frame whose source changed."""
 
-    def __init__(self, first: int, deadline: int, stale: int, lo: int, stop: int) -> None:
+    def __init__(self, first: int, deadline: int, stale: int, lo: int, stop: int, ring: np.ndarray) -> None:
         self.first, self.deadline, self.stale, self.lo = first, deadline, stale, lo
+        self.ring = ring  # the levels go into this spare ring; the switch swaps it in
         self.ranges = [(a, min(a + PREFETCH, stop)) for a in range(lo, stop, PREFETCH)]
         self.xs: list[np.ndarray] = []  # source frames lo .. (fetched so far)
         self.cs: list[np.ndarray] = []  # their gain coefficients (callable gains only)
-        self.levels: list[np.ndarray] = []  # G_0 (the window), G_1 .. as computed
+        self.levels: list[np.ndarray] = []  # G_0 (the window), G_1 .. as computed (and put in `ring`)
         self.cascade = None  # the iterator computing G_1 .. G_7
 
     def remaining(self, n_levels: int) -> int:
@@ -163,7 +164,7 @@ class FilterStream:
         self.source = source
         self._coeffs = gains_to_coeffs
         self.gains = gains
-        self.block = int(block) if block is not None else max(16, round(bank.rate / 30.0))
+        self.block = int(block) if block is not None else max(32, round(bank.rate / 30.0))
         if self.block < 1:
             raise ValueError("block must be at least 1 frame")
         self.blend_time = float(blend_time)
@@ -280,7 +281,9 @@ class FilterStream:
             first = f if d is None else d.first
             deadline = min(f + defer, first + 2 * defer)
             lo = max(stale, deadline - 1 - self.bank.lookahead)
-            self._deferred = _Deferred(first, deadline, stale, lo, deadline + self._lead[0])
+            if self._spare is None:
+                self._spare = np.zeros_like(self._ring)
+            self._deferred = _Deferred(first, deadline, stale, lo, deadline + self._lead[0], self._spare)
             return
         self._deferred = None
         self._stale = None if stale_from is None and d is None else stale
@@ -337,6 +340,7 @@ class FilterStream:
             raise ValueError(f"mask has shape {mask.shape}, the source has {d} DOFs")
         self._pass = np.flatnonzero(~mask)  # DOFs passed through untouched
         self._ring = np.zeros((2 * cap, N_COEFFS, d))
+        self._spare: np.ndarray | None = None  # a second ring for deferred rebuilds, swapped in at their switch
         # per-frame gain coefficients, fetched with the source (same frame ranges, so a
         # caller computing both at once computes each frame once), in the level-0 slots
         self._cring = np.zeros((2 * cap, N_COEFFS))
@@ -409,17 +413,17 @@ class FilterStream:
         return y
 
     # ------------------------------------------------------------ blocks
-    def _rebuild(self, f: int, pre: tuple | None = None) -> np.ndarray:
+    def _rebuild(self, f: int, pre: tuple | None = None, placed: bool = False) -> np.ndarray:
         """(Re)start the cascade with the block at output frame f, from the current source.
 
         Frames < f come from the ring (the source is unchanged there) or, at f = 0, are
         held at frame 0.  `pre`: the levels and coefficients a deferred rebuild computed
-        already.  Returns the (unblended) output at frame f - 1.
+        already (`placed`: and put in the ring).  Returns the (unblended) output at frame f - 1.
         """
         if pre is None:
             window, c_prev, c_new = self._gather(f)
             pre = (self.bank.levels(window), c_prev, c_new)
-        return self._install(f, *pre)
+        return self._install(f, *pre, placed=placed)
 
     def _gather(self, f: int) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """The window of source frames [f - 1 - lookahead, f + lead[0]) a rebuild at f filters,
@@ -450,18 +454,25 @@ class FilterStream:
             c_prev = self._gains(f - 1, f)
         return np.concatenate([past, new]), c_prev, c_new
 
+    def _place(self, ring: np.ndarray, f: int, k: int, g: np.ndarray) -> None:
+        """Level k of a rebuild's window at f into `ring`: its frames f - 1 - reach[k] .. < f + lead[k]."""
+        first = f - 1 - self.bank.reach[k]
+        self._put(k, first - self._lead[k], g[: f + self._lead[k] - first], ring)
+
     def _ring_source(self, start: int, stop: int) -> np.ndarray:
         """The source frames start..stop-1 kept in the ring (G_0), a copy."""
         p = (start - self._lead[0]) % self._cap
         return self._ring[p : p + max(0, stop - start), 0].copy()
 
-    def _install(self, f: int, lv: list[np.ndarray], c_prev: np.ndarray | None, c_new: np.ndarray | None) -> np.ndarray:
-        """Put a rebuild's levels (of the window at f) and coefficients into the ring and
-        combine the first block; returns the output at f - 1."""
+    def _install(
+        self, f: int, lv: list[np.ndarray], c_prev: np.ndarray | None, c_new: np.ndarray | None, placed: bool = False
+    ) -> np.ndarray:
+        """Put a rebuild's levels (of the window at f; unless `placed` already) and coefficients
+        into the ring and combine the first block; returns the output at f - 1."""
         bank, m, lead = self.bank, self.block, self._lead
-        for k, g in enumerate(lv):
-            first = f - 1 - bank.reach[k]
-            self._put(k, first - lead[k], g[: f + lead[k] - first])  # frames < f + lead[k]
+        if not placed:
+            for k, g in enumerate(lv):
+                self._place(self._ring, f, k, g)
         g = np.stack([lv[k][r : r + m + 1] for k, r in enumerate(bank.reach)])  # frames f - 1 .. f + m - 1
         if self._const is not None:
             c = self._const
@@ -487,11 +498,13 @@ class FilterStream:
             h, f = self.bank.lookahead, d.deadline
             d.levels = [np.concatenate([self._ring_source(f - 1 - h, d.lo), *d.xs])]
             d.cascade = self.bank.iter_levels(d.levels[0])
+            self._place(d.ring, f, 0, d.levels[0])
         if len(d.levels) > self.bank.n_levels:
             return False
         for _ in range(LEVELS_PER_ITEM):
             nxt = next(d.cascade, None)
             if nxt is not None:
+                self._place(d.ring, d.deadline, len(d.levels), nxt)
                 d.levels.append(nxt)
         return True
 
@@ -508,8 +521,10 @@ class FilterStream:
             pre = (d.levels, c[f - 1 - d.lo : f - d.lo], c[f - d.lo :])
         else:
             pre = (d.levels, None, None)
-        self._record_old(f)
-        self._switch(pre)
+        self._record_old(f)  # from the old ring, then the new one takes its place
+        self._ring, self._spare = d.ring, self._ring
+        self._flat = self._ring.reshape(-1, self._ring.shape[2])
+        self._switch(pre, placed=True)
 
     def _record_old(self, f: int) -> None:
         """Keep what the stream was going to output at f (and output at f - 1), before a change."""
@@ -541,14 +556,14 @@ class FilterStream:
         self._y = self._output(g, c)
         self._a = a
 
-    def _switch(self, pre: tuple | None = None) -> None:
+    def _switch(self, pre: tuple | None = None, placed: bool = False) -> None:
         """Rebuild from the changed source and blend from the old prediction to the new."""
         old = self._old
         self._old = None
         # older offsets are part of the old prediction, hence of the new ones
         self._blend = self._lblend = None
         f = self._frame
-        new_prev = self._rebuild(f, pre)
+        new_prev = self._rebuild(f, pre, placed)
         self._stale = None
         new = (new_prev, self._y[0], self._levels_at(f - 1), self._levels_at(f))
         coeffs = (self._coeff_at(f - 1), self._coeff_at(f))
