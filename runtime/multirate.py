@@ -31,7 +31,7 @@ COARSE_FROM = 60.0  # Hz: runtimes faster than this filter their bands on the gr
 # longer would lag the low bands behind a command more (a fast move filtered LUGUBRIOUS
 # is 0.07 off 30 Hz's after 80 ms), shorter would crowd the slices into fewer frames.
 DEFER_GRID = 3
-DEFER_FRAMES = 8
+DEFER_FRAMES = 12
 
 
 def uses_coarse_grid(rate: float) -> bool:

@@ -167,7 +167,7 @@ def test_a_commands_rebuild_is_spread_over_the_frames_before_its_switch(burst, r
         per_step.append(0)
         rt.step()
     assert sum(per_step) > rt._bank.lookahead  # the new 8.5 s of future were evaluated ...
-    assert max(per_step) <= 3 * 128 + 64, per_step[:20]  # ... a few slices a step (at 100 Hz, 8 steps)
+    assert max(per_step) <= 2 * 128 + 64, per_step[:20]  # ... a slice or two a step (at 100 Hz, 12 steps)
     if rate == 1000.0:
         assert max(per_step) <= 128 + 64, per_step[:30]  # one slice, or one refill and a slice
     assert rt._stream.switch_frame is None  # and it has switched
