@@ -114,7 +114,9 @@ def report_worst(plan, rate: float, budget_ms: float, goal_ms: float | None = No
     for cmd in (C.Select("HAPPY"), C.Look(0.3, 0.6), C.Drive(0.4, 0.1)):
         rt.command(cmd)
         worst = 0.0
-        for _ in range(int(0.05 * rate) + 1):  # above 120 Hz the rebuild comes a few frames later
+        # above 60 Hz a command's rebuild is spread over the frames up to its switch (25 ms
+        # later at 1 kHz, 125 ms at 100 Hz): watch all of them
+        for _ in range(int(0.2 * rate) + 1):
             t0 = clock()
             rt.step()
             worst = max(worst, (clock() - t0) * 1e3)
@@ -125,7 +127,7 @@ def report_worst(plan, rate: float, budget_ms: float, goal_ms: float | None = No
     goal = f", goal {goal_ms:g} ms" if goal_ms else ""
     print(
         f"filter on @{rate:g} Hz: first step {cold:.1f} ms unprimed; prime() {prime:.1f} ms, then first step {first:.3f} ms;"
-        f" worst step in the 50 ms after a live command {max(after):.1f} ms (median of 3: {np.median(after):.1f})"
+        f" worst step in the 200 ms after a live command {max(after):.1f} ms (median of 3: {np.median(after):.1f})"
         f"\n    worst step incl. the first and one after a command: {worst:.2f} ms"
         f" (budget ≤ {budget_ms:g} ms{goal}: {_verdict(worst <= budget_ms)})"
     )
