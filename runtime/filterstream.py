@@ -113,7 +113,11 @@ def switch_blends(
     return levels, out
 
 
-PREFETCH = 128  # source frames a deferred rebuild fetches per work item
+# Source frames a deferred rebuild fetches per work item.  The runtime's source has a large
+# fixed cost per call (pet.act on the 120 Hz grid, just after a command: ~0.36 ms, plus
+# ~0.8 µs a frame while its channels move), so thin slices would multiply the work and
+# thick ones pass the 1 ms frame: the ~1280 frames of a rebuild are five items of ~0.55 ms.
+PREFETCH = 256
 LEVELS_PER_ITEM = 2  # cascade levels a deferred rebuild computes per work item
 
 

@@ -27,9 +27,9 @@ from .filterbank import FilterBank, FilterStream, gains_to_coeffs
 COARSE_RATE = 120.0  # Hz: the bands' grid (4 samples per 1/30 s tap)
 COARSE_FROM = 60.0  # Hz: runtimes faster than this filter their bands on the grid
 # A change switches the bands DEFER_GRID grid frames (25 ms) after it, or DEFER_FRAMES output
-# frames at low rates, its rebuild (~14 slices of <= 0.5 ms) spread over the frames between:
-# longer would lag the low bands behind a command more (a fast move filtered LUGUBRIOUS
-# is 0.07 off 30 Hz's after 80 ms), shorter would crowd the slices into fewer frames.
+# frames at low rates, its rebuild (9 slices: 5 source fetches, 4 of the cascade) spread over
+# the frames between: longer would lag the low bands behind a command more (a fast move
+# filtered LUGUBRIOUS is 0.07 off 30 Hz's after 80 ms), shorter would crowd the slices.
 DEFER_GRID = 3
 DEFER_FRAMES = 12
 

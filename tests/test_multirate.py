@@ -9,6 +9,7 @@ from animotion.compiler import compile_source
 from animotion.runtime import commands as C
 from animotion.runtime.engine import Runtime, render
 from animotion.runtime.filterbank import FilterBank
+from animotion.runtime.filterstream import PREFETCH
 from animotion.runtime.multirate import catmull_rom, uses_coarse_grid
 
 NERVOUS = [2.0, 2.0, 1.6, 1.3, 1.0, 1.0, 1.0]
@@ -148,7 +149,7 @@ def test_commands_closer_than_the_switch_delay_are_taken_in_together_and_batch_a
 
 @pytest.mark.parametrize("rate", [1000.0, 100.0])
 def test_a_commands_rebuild_is_spread_over_the_frames_before_its_switch(burst, rate):
-    """No single step evaluates the ~1150 grid frames of new future a command needs: each
+    """No single step evaluates the ~1280 grid frames of new future a command needs: each
     evaluates at most a slice, and the slices together are the whole rebuild."""
     rt = Runtime(burst, rate=rate, behaviour="CALM", filter="NERVOUS")
     rt.prime()
@@ -167,9 +168,8 @@ def test_a_commands_rebuild_is_spread_over_the_frames_before_its_switch(burst, r
         per_step.append(0)
         rt.step()
     assert sum(per_step) > rt._bank.lookahead  # the new 8.5 s of future were evaluated ...
-    assert max(per_step) <= 2 * 128 + 64, per_step[:20]  # ... a slice or two a step (at 100 Hz, 12 steps)
-    if rate == 1000.0:
-        assert max(per_step) <= 128 + 64, per_step[:30]  # one slice, or one refill and a slice
+    assert max(per_step) <= PREFETCH + 64, per_step[:20]  # ... at most a slice and a refill a step
+    assert sum(1 for n in per_step[:40] if n > 64) >= 2, per_step[:40]  # in more than one step
     assert rt._stream.switch_frame is None  # and it has switched
 
 
