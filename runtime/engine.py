@@ -147,6 +147,7 @@ class Runtime:
         # `_pending` is the time of the first event it has not seen yet (None: not known).
         self._present = 0
         self._pending: float | None = None
+        self._computed = 0  # calls of compute_at (a step that made one does no rebuild slice)
         if self.filtering:
             from .filterbank import FilterBank, FilterStream
 
@@ -170,6 +171,7 @@ class Runtime:
     def compute_at(self, t: np.ndarray, out: np.ndarray | None = None, before: float | None = None) -> Frames:
         """Unfiltered frames at the sorted times t (any times: the motion is a function of time)."""
         D, B = self.plan.n_dofs, self.plan.n_behaviours
+        self._computed += 1
         x = np.empty((len(t), D)) if out is None else out
         act = np.empty((len(t), B))
         gains = np.empty((len(t), 8)) if self.filtering else None
@@ -238,21 +240,24 @@ class Runtime:
             if self._pending < n / self.rate:  # a scheduled (or drive's) event has happened: it enters now
                 self._enter(n)
             if self._coarse is not None:
+                computed = self._computed
                 fr = self._ahead(n)
                 i = n - self._block_start
                 y = self._coarse.at(n, fr.x[i], fr.gains[i])
+                self._coarse.work(n, busy=self._computed != computed)  # a command's rebuild, a slice a frame
             else:
                 y = self._stream.next()
         else:
-            if self._block_x is None or not (self._block_start <= n < self._block_start + len(self._block_x)):
-                self._block_start, self._block_x = n, self.compute(n, n + self._refill()).x
-            y = self._block_x[n - self._block_start]
+            i = n - self._block_start
+            if self._block_x is None or not 0 <= i < len(self._block_x):
+                self._block_start, self._block_x, i = n, self.compute(n, n + self._refill()).x, 0
+            y = self._block_x[i].copy()  # the block is float64 and ours: a copy is the caller's
         self.time = n / self.rate
         self.frame = n + 1
         if n % 4096 == 4095:  # keep a long puppet session's command history bounded
             keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
             self.timeline.forget_before(self.time - keep)
-        return np.array(y, dtype=np.float64)
+        return y  # a fresh float64[D]: the filter paths make one too
 
     def _enter(self, n: int, since: float | None = None) -> None:
         """Events have entered the look-ahead at frame n, the first at time `since` (default:
