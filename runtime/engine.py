@@ -85,7 +85,7 @@ def _lookup(plan: Plan, table: str, name: str) -> int:
 
         names = getattr(plan, f"{table}_names")
         close = difflib.get_close_matches(name, names, n=1) or [n for n in names if n.lower() == name.lower()]
-        hint = f"; did you mean {close[0]!r}?" if close else (f" (it has: {', '.join(names)})" if names else "")
+        hint = (f"; did you mean {close[0]!r}?" if close else "") + (f" (it has: {', '.join(names)})" if names else f" (it has no {table}s)")
         raise CommandError(f"the program has no {table} named {name!r}{hint}") from None
 
 

@@ -328,7 +328,8 @@ def test_cli_serves_until_interrupted():
 
 @pytest.mark.parametrize("args, code, message", [
     (("pet.act", "--behaviour", "HAPPY", "--scene", "demo"), 2, "at most one of"),
-    (("pet.act", "--rate", "0"), 2, "--rate must be in"),
+    (("pet.act", "--rate", "0"), 2, "must be positive"),
+    (("pet.act", "--rate", "1e9"), 2, "--rate must be in"),
     (("pet.act", "--port", "70000"), 2, "70000"),
     (("pet.act", "--behaviour", "HAPY"), 1, "did you mean 'HAPPY'"),
     (("pet.act", "--filter", "NOPE"), 1, "no filter named 'NOPE'"),

@@ -10,20 +10,21 @@ import sys
 import click
 
 # command name -> module (each module defines `command`, a click.Command)
-COMMANDS = {
+COMMANDS = {  # in the order a user meets them: try, write, check, look, drive, ship
+    "demo": "demo",
     "lint": "lint",
     "fmt": "fmt",
-    "lsp": "lsp",
-    "compile": "compile_cmd",
+    "list": "list_cmd",
     "render": "render",
-    "run": "run",
-    "test": "golden",
     "plot": "plot",
-    "puppet": "puppet",
     "preview": "preview",
-    "demo": "demo",
-    "export": "export",
+    "run": "run",
+    "puppet": "puppet",
     "show": "show",
+    "compile": "compile_cmd",
+    "export": "export",
+    "test": "golden",
+    "lsp": "lsp",
 }
 
 
@@ -36,6 +37,14 @@ class LazyGroup(click.Group):
         if module is None or importlib.util.find_spec(f"{__name__}.{module}") is None:
             return None
         return importlib.import_module(f"{__name__}.{module}").command
+
+    def format_commands(self, ctx, formatter):
+        # each summary in full (click cuts short_help at 45 characters)
+        rows = [(name, cmd.get_short_help_str(limit=200)) for name in self.list_commands(ctx)
+                if (cmd := self.get_command(ctx, name)) is not None and not cmd.hidden]
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

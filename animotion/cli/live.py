@@ -69,6 +69,7 @@ def live_loop(runtime, motor, rate: float, *, duration: float | None, until_done
     from animotion.runtime.motor.clock import FixedRateClock
 
     clock = FixedRateClock(rate)
+    wheels = bool((runtime.plan.dof_kind == 1).any())  # a robot without relative DOFs has none to stop
     next_report = 1.0
     interrupted = False
     try:
@@ -93,7 +94,7 @@ def live_loop(runtime, motor, rate: float, *, duration: float | None, until_done
                     raise DriverError("the motor process ended unexpectedly")
     except KeyboardInterrupt:
         interrupted = True
-        click.echo("interrupted: stopping the wheels", err=True)
+        click.echo("interrupted: stopping" + (" the wheels" if wheels else ""), err=True)
     finally:
         motor.stop()
         for msg in motor.events():
@@ -103,5 +104,5 @@ def live_loop(runtime, motor, rate: float, *, duration: float | None, until_done
     click.echo(f"done: {st.frame} motor frames ({syn.frames} synthesized), lateness p50 {st.p50 * 1e3:.2f} ms"
                f" p99 {st.p99 * 1e3:.2f} ms max {st.max * 1e3:.2f} ms, overruns {st.overruns},"
                f" NaN replacements {st.nan}" + (f", {nonfinite} overflowed targets held at rest" if nonfinite else "")
-               + ", wheels stopped")
+               + (", wheels stopped" if wheels else ""))
     return interrupted

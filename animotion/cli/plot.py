@@ -7,16 +7,17 @@ import click
 
 from animotion.cli.common import load_program
 
-from animotion.cli.options import motion_source_options, positive
+from animotion.cli.options import (filter_option, motion_source_options, path_argument, positive, rate_option,
+                                    require_source, seed_option)
 
 
 @click.command("plot")
-@click.argument("path")
+@path_argument
 @motion_source_options
-@click.option("--duration", type=float, required=True, callback=positive, help="Seconds to plot.")
-@click.option("--rate", type=float, default=60.0, show_default=True, callback=positive, help="Frames per second.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of every random source.")
-@click.option("--filter", "filter_name", metavar="NAME", help="Apply this filter throughout.")
+@click.option("--duration", type=float, required=True, callback=positive, metavar="SEC", help="Seconds to plot.")
+@rate_option
+@seed_option
+@filter_option
 @click.option("-o", "--output", required=True, metavar="OUT", help="The picture: OUT.png or OUT.svg (or .pdf).")
 def command(path: str, behaviour: str | None, scene: str | None, duration: float, rate: float, seed: int,
             filter_name: str | None, output: str) -> None:
@@ -36,6 +37,7 @@ def command(path: str, behaviour: str | None, scene: str | None, duration: float
     from animotion.cli.outputs import guard_output
 
     plan, sources = load_program(path)
+    require_source(plan, behaviour, scene)
     guard_output(output, sources)
     r = render(plan, scene=scene, behaviour=behaviour, duration=duration, rate=rate, seed=seed, filter=filter_name)
     what = f"scene {scene}" if scene else f"behaviour {behaviour}"

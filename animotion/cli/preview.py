@@ -1,4 +1,4 @@
-"""`animotion preview PATH [--behaviour NAME | --scene NAME] [--rate HZ] [--seed N] [--filter NAME] [--host H] [--port P] [--allow-origin URL] [--no-open]`
+"""`animotion preview PATH [--behaviour NAME | --scene NAME] [--rate HZ] [--seed N] [--filter NAME] [--host H] [--http-port P] [--allow-origin URL] [--no-open]`
 
 A local web page: the robot drawn live, the curves of its DOFs over the last
 10 s, and puppet controls (behaviour buttons, gaze and drive pads, rest,
@@ -13,6 +13,8 @@ import threading
 import click
 
 from animotion.cli.common import load_program
+from animotion.cli.options import (at_most_one_source, behaviour_option, deprecated_alias, filter_option, path_argument,
+                                    rate_option, scene_option, seed_option)
 
 from animotion.diagnostics import AnimotionError
 
@@ -31,14 +33,16 @@ def _open_browser(url: str) -> None:
 
 
 @click.command("preview")
-@click.argument("path")
-@click.option("--behaviour", "--behavior", "behaviour", metavar="NAME", help="Start with this behaviour.")
-@click.option("--scene", metavar="NAME", help="Play this scene (the controls still work on top of it).")
-@click.option("--rate", type=float, default=30.0, show_default=True, help="Frames per second of the runtime.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of every random source.")
-@click.option("--filter", "filter_name", metavar="NAME", help="Start with this global motion filter.")
+@path_argument
+@behaviour_option("Start with this behaviour.")
+@scene_option("Play this scene (the controls still work on top of it).")
+@rate_option
+@seed_option
+@filter_option
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to listen on (loopback by default).")
-@click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True, help="Port (0: pick a free one).")
+@click.option("--http-port", "port", type=click.IntRange(0, 65535), default=0, show_default=True,
+              help="TCP port of the web page (0: pick a free one).")
+@deprecated_alias("--port", "port", "--http-port", type=click.IntRange(0, 65535))  # `--port` is the serial URL elsewhere
 @click.option("--allow-origin", "allow_origins", multiple=True, metavar="ORIGIN",
               help="Also answer pages at this origin, e.g. http://robot.local:8765 (repeatable). Off loopback "
                    "without it, every request needs the token in the printed URL.")
@@ -50,8 +54,7 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
     from animotion.preview.access import OriginError, parse_origin
     from animotion.preview.server import MAX_RATE, PreviewServer
 
-    if behaviour is not None and scene is not None:
-        raise click.UsageError("give at most one of --behaviour NAME or --scene NAME")
+    at_most_one_source(behaviour, scene)
     if not 0 < rate <= MAX_RATE:
         raise click.UsageError(f"--rate must be in (0, {MAX_RATE:g}] Hz")
 

@@ -11,6 +11,7 @@ import click
 
 from animotion.cli.common import exit_with, load_program
 from animotion.cli.live import check_rate, live_loop, motor_options, resolve_rig
+from animotion.cli.options import behaviour_option, filter_option, path_argument, rate_option, seed_option
 
 
 def open_controller(spec: str):
@@ -37,17 +38,17 @@ def open_controller(spec: str):
 
 
 @click.command("puppet")
-@click.argument("path")
+@path_argument
 @click.option("--input", "input_spec", default="keyboard", show_default=True, metavar="SPEC",
               help="keyboard | gamepad[:/dev/input/jsN] | serial:URL")
-@click.option("--behaviour", "--behavior", "behaviour", metavar="NAME", help="Start in this behaviour.")
+@behaviour_option("Start in this behaviour (default: the robot's idle behaviour).")
 @click.option("--faces", default="face", show_default=True, metavar="GROUP", help="Group the face buttons choose from.")
 @click.option("--moods", default="body", show_default=True, metavar="GROUP", help="Group the mood buttons choose from.")
 @motor_options
-@click.option("--rate", type=float, default=30.0, show_default=True, help="Frames per second.")
+@rate_option
 @click.option("--duration", type=float, metavar="SEC", help="Stop after this many seconds (default: quit or Ctrl-C).")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--filter", "filter_name", metavar="NAME", help="Global motion filter.")
+@seed_option
+@filter_option
 def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, watchdog, log_path, rate, duration,
             seed, filter_name) -> None:
     """Puppeteer PATH's robot live, as the paper's operator did with a game pad."""

@@ -8,7 +8,8 @@ from typing import Callable, Iterator
 import click
 
 from animotion.cli.common import load_program
-from animotion.cli.options import motion_source_options, positive
+from animotion.cli.options import (filter_option, motion_source_options, path_argument, positive, rate_option,
+                                    require_source, seed_option)
 
 BAR_WORK = 2_000_000  # frames x actions (render) or values (CSV) above which a terminal gets a progress bar
 
@@ -30,12 +31,12 @@ def progress_bar(label: str, length: int, show: bool) -> Iterator[Callable[[int,
 
 
 @click.command("render")
-@click.argument("path")
+@path_argument
 @motion_source_options
-@click.option("--duration", type=float, required=True, callback=positive, help="Seconds to render.")
-@click.option("--rate", type=float, required=True, callback=positive, help="Frames per second.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of every random source.")
-@click.option("--filter", "filter_name", metavar="NAME", help="Apply this filter throughout.")
+@click.option("--duration", type=float, required=True, callback=positive, metavar="SEC", help="Seconds to render.")
+@rate_option
+@seed_option
+@filter_option
 @click.option("--tempo-warp", type=float, default=1.0, show_default=True, callback=positive, help="Seconds tempo matching takes to pull an action's phase onto the master clock.")
 @click.option("--format", "fmt", type=click.Choice(["csv", "npz"]), default=None, help="Default: from the -o suffix.")
 @click.option("--compress/--no-compress", default=False, show_default=True,
@@ -55,6 +56,7 @@ def command(path, behaviour, scene, duration, rate, seed, filter_name, tempo_war
     from animotion.runtime.export import write_csv, write_csv_file, write_npz
 
     plan, sources = load_program(path)
+    require_source(plan, behaviour, scene)
     guard_output(output, sources)
     rt = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name, tempo_warp=tempo_warp)
     n = frame_count(duration, rate)

@@ -11,17 +11,19 @@ import click
 
 from animotion.cli.common import exit_with, load_program
 from animotion.cli.live import check_rate, live_loop, motor_options, resolve_rig
+from animotion.cli.options import (at_most_one_source, behaviour_option, filter_option, path_argument, rate_option,
+                                    require_source, scene_option, seed_option)
 
 
 @click.command("run")
-@click.argument("path")
-@click.option("--behaviour", "--behavior", "behaviour", metavar="NAME", help="Run this behaviour.")
-@click.option("--scene", metavar="NAME", help="Play this scene.")
+@path_argument
+@behaviour_option("Run this behaviour (default: the robot's idle behaviour).")
+@scene_option()
 @motor_options
-@click.option("--rate", type=float, default=30.0, show_default=True, help="Frames per second.")
+@rate_option
 @click.option("--duration", type=float, metavar="SEC", help="Stop after this many seconds (default: scene end or Ctrl-C).")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--filter", "filter_name", metavar="NAME", help="Global motion filter.")
+@seed_option
+@filter_option
 @click.option("--join", "join_show", metavar="[NAME@]SHOW", help="Follow the show SHOW (`animotion show`) over DDS as robot NAME.")
 def command(path: str, behaviour: str | None, scene: str | None, driver: str | None, port: str | None,
             rig_path: str | None, watchdog: float | None, log_path: str | None, rate: float,
@@ -32,12 +34,11 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
 
     if join_show is not None and (behaviour is not None or scene is not None):
         raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
-    if behaviour is not None and scene is not None:
-        raise click.UsageError("give at most one of --behaviour NAME or --scene NAME")
+    at_most_one_source(behaviour, scene)
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
-    if join_show is None and behaviour is None and scene is None and plan.idle_behaviour < 0:
-        raise click.UsageError(f"{plan.robot or 'the robot'} names no `idle` behaviour: give --behaviour NAME or --scene NAME")
+    if join_show is None and plan.idle_behaviour < 0:
+        require_source(plan, behaviour, scene, what=f"{plan.robot or 'the robot'} names no `idle` behaviour: give")
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
     if join_show is not None:  # a show says what to do: animotion/show/, docs/ros2.md
         from animotion.cli.show import join
