@@ -308,7 +308,7 @@ def _cli(*args: str) -> list[str]:
 
 
 def test_cli_serves_until_interrupted():
-    proc = subprocess.Popen(_cli("preview", "pet.act", "--scene", "demo", "--no-open", "--port", "0"),
+    proc = subprocess.Popen(_cli("preview", "pet.act", "--scene", "demo", "--no-open", "--http-port", "0"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
@@ -323,7 +323,7 @@ def test_cli_serves_until_interrupted():
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == 0 and "Traceback" not in err and "stopped" in err, err
+    assert proc.returncode == 130 and "Traceback" not in err and "stopped" in err, err
 
 
 @pytest.mark.parametrize("args, code, message", [

@@ -3,7 +3,7 @@
 A local web page: the robot drawn live, the curves of its DOFs over the last
 10 s, and puppet controls (behaviour buttons, gaze and drive pads, rest,
 filter). The runtime steps in this process in real time; the page talks to it
-over HTTP (see docs/preview.md). Runs until Ctrl-C.
+over HTTP (see docs/preview.md). Runs until Ctrl-C (exit 130).
 """
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import threading
 
 import click
 
-from animotion.cli.common import load_program
+from animotion.cli.common import exit_with, load_program
 from animotion.cli.options import (at_most_one_source, behaviour_option, deprecated_alias, filter_option, path_argument,
                                     rate_option, scene_option, seed_option)
 
@@ -93,8 +93,13 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
             stopped.wait(0.25)
         if server.session.failure:
             raise AnimotionError(f"the runtime stopped: {server.session.failure}")
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # like every command: Ctrl-C (or SIGTERM) stops cleanly and exits 130
         click.echo("stopped", err=True)
+        interrupted = True
+    else:
+        interrupted = False
     finally:
         server.stop()
         signal.signal(signal.SIGTERM, previous)
+    if interrupted:
+        exit_with(130)
