@@ -61,7 +61,7 @@ class Preview:
     def stop(self) -> str:
         self.proc.terminate()
         _, err = self.proc.communicate(timeout=10)
-        assert self.proc.returncode == 0 and "Traceback" not in err, err
+        assert self.proc.returncode == 130 and "Traceback" not in err, err  # SIGTERM stops it like Ctrl-C
         return err
 
 
@@ -110,7 +110,7 @@ def test_off_loopback_a_rebinding_page_gets_nothing_without_the_token(preview):
 def test_off_loopback_allowed_origins_are_the_only_names_answered(preview):
     port = free_port("127.0.0.2")
     robot = f"robot.example:{port}"
-    p = preview("--host", "127.0.0.2", "--port", str(port), "--allow-origin", f"http://{robot}", off_loopback=True)
+    p = preview("--host", "127.0.0.2", "--http-port", str(port), "--allow-origin", f"http://{robot}", off_loopback=True)
     assert p.query == ""  # an allowed origin instead of a token
     assert p.status("POST", "/command", host=robot, origin=f"http://{robot}") == 200
     assert p.status("GET", "/plan.json", host=robot) == 200
