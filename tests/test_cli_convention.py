@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -44,14 +45,36 @@ def test_render_defaults_to_30_hz(tmp_path):
     assert len(t) == 30 and t[1] == pytest.approx(1 / 30)
 
 
-@pytest.mark.parametrize("command", ["run", "puppet", "render", "plot", "preview", "demo"])
-def test_every_option_has_help(command):
-    lines = help_text(command).split("Options:")[1].splitlines()
-    # an option line with no help text is the option alone on its line, followed by another option
-    starts = [i for i, line in enumerate(lines) if line.startswith("  -")]
-    for i in starts:
-        assert len(lines[i].split("  ")) > 2 or (i + 1 < len(lines) and not lines[i + 1].startswith("  -")), lines[i]
-    assert "--seed N" in "\n".join(lines) and "Seed of every random source" in " ".join("\n".join(lines).split())
+def _options_without_help(text: str) -> list[str]:
+    """Option lines of a --help page whose help (on its line and wrapped below) says nothing but
+    `[default: …]` / `[required]`: click prints those even for an option with no help."""
+    lines = text.split("Options:")[1].splitlines()
+    bare = []
+    for i, line in enumerate(lines):
+        if not line.startswith("  -"):
+            continue
+        parts = line.strip().split("  ", 1)
+        said = parts[1] if len(parts) > 1 else ""
+        j = i + 1
+        while j < len(lines) and lines[j].startswith("     "):
+            said += " " + lines[j].strip()
+            j += 1
+        if not re.sub(r"\[(default: [^\]]*|required)\]", "", said).strip():
+            bare.append(line.strip())
+    return bare
+
+
+def test_help_check_sees_an_option_without_help():
+    page = "Options:\n  --seed INTEGER  [default: 0]\n  --rate HZ       Frames per second.  [default: 30.0]\n"
+    assert _options_without_help(page) == ["--seed INTEGER  [default: 0]"]
+
+
+def test_every_option_of_every_command_has_help():
+    body = cli("--help").stdout.split("Commands:")[1]
+    commands = [line.split()[0] for line in body.splitlines() if line.startswith("  ") and not line.startswith("   ")]
+    assert len(commands) >= 14
+    for command in commands:
+        assert _options_without_help(help_text(command)) == [], command
 
 
 def test_serial_port_and_http_port_have_their_own_names():
