@@ -308,7 +308,7 @@ def _cli(*args: str) -> list[str]:
 
 
 def test_cli_serves_until_interrupted():
-    proc = subprocess.Popen(_cli("preview", "pet.act", "--scene", "demo", "--no-open", "--port", "0"),
+    proc = subprocess.Popen(_cli("preview", "pet.act", "--scene", "demo", "--no-open", "--http-port", "0"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
@@ -323,12 +323,13 @@ def test_cli_serves_until_interrupted():
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == 0 and "Traceback" not in err and "stopped" in err, err
+    assert proc.returncode == 130 and "Traceback" not in err and "stopped" in err, err
 
 
 @pytest.mark.parametrize("args, code, message", [
     (("pet.act", "--behaviour", "HAPPY", "--scene", "demo"), 2, "at most one of"),
-    (("pet.act", "--rate", "0"), 2, "--rate must be in"),
+    (("pet.act", "--rate", "0"), 2, "must be positive"),
+    (("pet.act", "--rate", "1e9"), 2, "--rate must be in"),
     (("pet.act", "--port", "70000"), 2, "70000"),
     (("pet.act", "--behaviour", "HAPY"), 1, "did you mean 'HAPPY'"),
     (("pet.act", "--filter", "NOPE"), 1, "no filter named 'NOPE'"),
