@@ -144,7 +144,7 @@ finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sam
 
 
 @st.composite
-def rigs(draw):
+def rigs(draw, min_accel: float = 0.01):
     driver = draw(st.sampled_from(sorted(UNITS)))
     n = draw(st.integers(1, 6))
     kinds = draw(st.lists(st.integers(0, 1), min_size=n, max_size=n))
@@ -161,7 +161,7 @@ def rigs(draw):
             lo, hi = min(lo, 0.0), max(hi, 0.0)
         rest = draw(st.floats(lo, hi)) if k == 0 else 0.0
         dofs.append(DofRig(f"D{d}", k, rest, d, float(a), float(b), draw(st.booleans()),
-                           draw(st.floats(0.01, 100.0)), draw(st.floats(0.01, 1000.0)), lo, hi))
+                           draw(st.floats(0.01, 100.0)), draw(st.floats(min_accel, 1000.0)), lo, hi))
     model = "mini12" if driver == "maestro" else None
     return Rig(driver=driver, port="loop://", baud=115200, dofs=tuple(dofs), model=model, reply_timeout=0.001)
 

@@ -128,7 +128,8 @@ class Promise:
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(data=st.data())
 def test_random_programs_keep_the_motor_layers_promise(data):
-    rig = data.draw(rigs())
+    # wheels that stop within 0.5 s keep the run bounded (the limiter's own test covers slower ones)
+    rig = data.draw(rigs(min_accel=2.0))
     plan = data.draw(plans_for(rig))
     rate = data.draw(st.sampled_from([30.0, 250.0]))
     rt = Runtime(plan, rate=rate, seed=data.draw(st.integers(0, 2**31)),
@@ -153,7 +154,8 @@ def test_random_programs_keep_the_motor_layers_promise(data):
     ending = data.draw(st.sampled_from([WATCHDOG, STOPPING]))
     layer.set_mode(ending)
     goal = np.where(promise.rel, 0.0, layer.hold)
-    need = int(np.ceil(np.max(promise.vmax / promise.amax, initial=0.0) * rate)) + 3
+    # frames for the wheels to ramp from where they are to 0 at max_accel
+    need = int(np.ceil(np.max(np.abs(layer.out[promise.rel]) / promise.amax[promise.rel], initial=0.0) * rate)) + 3
     for i in range(45, 45 + need):
         layer.step(i / rate, None if ending == WATCHDOG else rt.step())
         promise.check(layer.out, goal)
