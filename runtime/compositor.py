@@ -171,30 +171,52 @@ class Compositor:
         """The evaluation plan of a block at times t whose active actions are `active`."""
         if steady and memo.lay is not None and t[0] >= memo.clocks_from:
             return memo.lay
-        # Actions whose phases are identical (same tempo and cycle count, no tempo
-        # warp under way) share every function evaluation: a distinct function is
-        # evaluated once per distinct phase, not once per action or mapping.
-        ends = memo.warp_end[active]
-        settled = (ends <= t[0]).tolist()
+        clocks, settled = self._clocks(dyn, t, memo, active)
+        lay = self._layout(active, clocks)
+        if steady and settled:
+            memo.lay, memo.clocks_from = lay, float(memo.warp_end[active].max())
+        return lay
+
+    def _clocks(self, dyn: Dynamics, t: np.ndarray, memo: "_Steady", active: np.ndarray) -> tuple[tuple, bool]:
+        """The clocks of the active actions over a block from t[0], and whether they have all settled.
+
+        Actions whose phases are identical (same tempo and cycle count, no tempo warp
+        under way) share every function evaluation: a distinct function is evaluated
+        once per distinct phase, not once per action or mapping."""
+        settled = (memo.warp_end[active] <= t[0]).tolist()
         tempo, cycles = dyn.tempo[active].tolist(), dyn.cycles[active].tolist()
         clocks = tuple((tempo[j], cycles[j]) if settled[j] else ("action", int(a)) for j, a in enumerate(active))
-        lay = self._layout(active, clocks)
-        if steady and all(settled):
-            memo.lay, memo.clocks_from = lay, float(ends.max())
-        return lay
+        return clocks, all(settled)
+
+    def plan_key(self, dyn: Dynamics, start: float, n: int, rate: float) -> tuple | None:
+        """What names the evaluation plan the n-frame block of `dyn` from time `start` will
+        use (None: it evaluates nothing).  The cheap half of `prepare`: a quiet frame may
+        do this one and `build_plan` in the next.  `dyn` is not remembered."""
+        memo = _Steady(dyn)  # not kept: `dyn` may be hypothetical
+        t = start + np.arange(n, dtype=np.float64) / rate
+        steady = n > 1 and t[0] >= memo.since
+        active = self._weights(dyn, t, memo, steady)[3]
+        if not len(active):
+            return None
+        return (active, self._clocks(dyn, t, memo, active)[0])
+
+    def has_plan(self, key: tuple) -> bool:
+        active, clocks = key
+        return (active.tobytes(), clocks) in self._layouts
+
+    def build_plan(self, key: tuple) -> None:
+        """Build (or refresh in the cache) the plan `plan_key` named: ~0.1-0.4 ms."""
+        self._layout(*key)
 
     def prepare(self, dyn: Dynamics, start: float, n: int, rate: float) -> None:
         """Build ahead the evaluation plan the n-frame block of `dyn` from time `start`
         will use (a state a live command may lead to, asked in a quiet frame).  A new plan
-        costs ~0.1-0.3 ms (programs merged, noise tables stacked); built ahead, the step
+        costs ~0.1-0.4 ms (programs merged, noise tables stacked); built ahead, the step
         that takes the command in finds it cached.  Changes no output (plans are a
         cache), and `dyn` is not remembered."""
-        memo = _Steady(dyn)  # not kept: `dyn` is hypothetical
-        t = start + np.arange(n, dtype=np.float64) / rate
-        steady = n > 1 and t[0] >= memo.since
-        active = self._weights(dyn, t, memo, steady)[3]
-        if len(active):
-            self._plan(dyn, t, memo, steady, active)
+        key = self.plan_key(dyn, start, n, rate)
+        if key is not None:
+            self.build_plan(key)
 
     def _gains(self, dyn: Dynamics, t: np.ndarray, act: np.ndarray) -> np.ndarray:
         """Filterbank gains [N, 8] at times t, behaviour activations act [N, B]."""

@@ -279,18 +279,21 @@ class Runtime:
             if self._pending < n / self.rate:  # a scheduled (or drive's) event has happened: it enters now
                 self._enter(n)
             if self._coarse is not None:
-                computed = self._computed
+                stream = self._stream
+                heavy = self._computed + stream.heavy  # heavy work so far: motion computed, the bands' blocks and switches
                 fr = self._ahead(n)
                 i = n - self._block_start
                 w, first = self._block_w
                 y = self._coarse.at(n, fr.x[i], self._block_c[i], w[i], int(first[i]))
-                # a command's rebuild, a slice a frame
-                busy = self._coarse.work(n, busy=self._computed != computed)
-                if self._computed == computed:  # a quiet frame: fetch the bands' next block now
-                    busy = self._coarse.prefetch() or busy
-                if self._computed == computed:  # still quiet: the next block of frames, ahead
+                # a command's rebuild, a slice a frame (a frame that did other heavy work skips it while it can)
+                busy = self._coarse.work(n, busy=self._computed + stream.heavy != heavy)
+                # then at most one optional piece of work, in a frame that did none: the bands' next
+                # block's motion, the next block of frames, a plan a command may need
+                if not busy and self._computed + stream.heavy == heavy:
+                    busy = self._coarse.prefetch()
+                if not busy and self._computed + stream.heavy == heavy:
                     self._compute_ahead(n)
-                if self._computed == computed and not busy:  # a frame with nothing else: a plan a command may need
+                if not busy and self._computed + stream.heavy == heavy:
                     self._foresee(n)
             else:
                 y = self._stream.next()
@@ -347,9 +350,11 @@ class Runtime:
     def _foresee(self, n: int) -> None:
         """In a quiet frame: build the evaluation plan that a Select of a behaviour not
         selected now would need (its crossfade's), so that the step taking such a command
-        in does not build it: a new plan is ~0.1-0.3 ms of that step.  One a frame, once
-        per set of selected behaviours (a Look or a Drive leaves it as it is); the plans
-        after a crossfade settles come in later refills, as before.  No output changes."""
+        in does not build it: a new plan is ~0.1-0.4 ms of that step.  Once per set of
+        selected behaviours (a Look or a Drive leaves it as it is), in halves of one frame
+        each: the hypothetical state and the plan's key, then the plan if it is not cached
+        (together they filled a 1 kHz frame).  The plans after a crossfade settles come in
+        later refills, as before.  No output changes."""
         if self._foreseen is None:  # after a command: the state it left
             t = n / self.rate
             state = self.timeline.state_at(t)
@@ -358,9 +363,14 @@ class Runtime:
                 self._foreseen_done.clear()
             todo = [b for b in range(self.plan.n_behaviours)
                     if state.act.target[b] <= 0.0 and (base, b) not in self._foreseen_done]
-            self._foreseen = (state, base, todo, t)
+            self._foreseen = (state, base, todo, t, None)
             return
-        state, base, todo, t = self._foreseen
+        state, base, todo, t, key = self._foreseen
+        if key is not None:  # the second half: the plan the first one named
+            self._foreseen = (state, base, todo, t, None)
+            if not self.compositor.has_plan(key):
+                self.compositor.build_plan(key)
+            return
         if not todo:
             return
         b = todo.pop(0)
@@ -372,7 +382,9 @@ class Runtime:
         hypo = state.copy()  # the state a Select of b would lead to
         for ev in events:
             hypo.apply(ev)
-        self.compositor.prepare(hypo, t + self.period, self.block, self.rate)
+        key = self.compositor.plan_key(hypo, t + self.period, self.block, self.rate)
+        if key is not None and not self.compositor.has_plan(key):
+            self._foreseen = (state, base, todo, t, key)
 
     def command(self, cmd: C.Command) -> None:
         """Apply a command now (at the time of the last frame returned)."""

@@ -19,7 +19,7 @@ a cubic Hermite over `blend_time` seconds, so position and velocity stay continu
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable, Union
+from typing import TYPE_CHECKING, Callable, NamedTuple, Union
 
 import numpy as np
 
@@ -113,12 +113,19 @@ def switch_blends(
     return levels, out
 
 
-# Source frames a deferred rebuild fetches per work item.  The runtime's source has a large
-# fixed cost per call (pet.act on the 120 Hz grid, just after a command: ~0.36 ms, plus
-# ~0.8 µs a frame while its channels move), so thin slices would multiply the work and
-# thick ones pass the 1 ms frame: the ~1280 frames of a rebuild are five items of ~0.55 ms.
-PREFETCH = 256
-LEVELS_PER_ITEM = 2  # cascade levels a deferred rebuild computes per work item
+# A deferred rebuild's work items: source fetches of `Slices.fetch` frames, then the cascade
+# `Slices.levels` levels at a time.  The runtime's source has a large fixed cost per call
+# (pet.act on the 120 Hz grid just after a command: ~0.4 ms, plus ~0.8 µs a frame while its
+# channels move), so thin slices multiply the work and thick ones fill a frame: the ~1280
+# frames of a rebuild are five fetches and four cascade items at 100 Hz (a 10 ms frame,
+# 12 frames to the switch), ten and seven at 1 kHz (1 ms frames, 25 to the switch), where
+# a 256-frame fetch was ~0.7 ms of a frame and 128 is ~0.55.
+class Slices(NamedTuple):
+    fetch: int = 256
+    levels: int = 2
+
+
+THIN = Slices(128, 1)  # for callers with many short frames before a switch
 
 
 class _Deferred:
@@ -127,10 +134,12 @@ class _Deferred:
     cascade a slice at a time.  `first`: the frame of the first change it takes in (later
     ones restart it), `stale`: the first frame whose source changed."""
 
-    def __init__(self, first: int, deadline: int, stale: int, lo: int, stop: int, ring: np.ndarray) -> None:
+    def __init__(self, first: int, deadline: int, stale: int, lo: int, stop: int, ring: np.ndarray,
+                 slices: Slices) -> None:
         self.first, self.deadline, self.stale, self.lo = first, deadline, stale, lo
+        self.slices = slices
         self.ring = ring  # the levels go into this spare ring; the switch swaps it in
-        self.ranges = [(a, min(a + PREFETCH, stop)) for a in range(lo, stop, PREFETCH)]
+        self.ranges = [(a, min(a + slices.fetch, stop)) for a in range(lo, stop, slices.fetch)]
         self.xs: list[np.ndarray] = []  # source frames lo .. (fetched so far)
         self.cs: list[np.ndarray] = []  # their gain coefficients (callable gains only)
         self.levels: list[np.ndarray] = []  # G_0 (the window), G_1 .. as computed (and put in `ring`)
@@ -139,7 +148,7 @@ class _Deferred:
     def remaining(self, n_levels: int) -> int:
         """Work items left (fetches, then cascade slices)."""
         left = n_levels + 1 - max(1, len(self.levels))
-        return len(self.ranges) + -(-left // LEVELS_PER_ITEM)
+        return len(self.ranges) + -(-left // self.slices.levels)
 
 
 class FilterStream:
@@ -178,8 +187,13 @@ class FilterStream:
         # a caller that defers its changes (invalidate(defer=…)) gets the spare ring they fill
         # at setup, so its ~MB of first page faults land in prime(), not in a live frame
         self._reserve_spare = bool(deferred)
+        #: the work items of a deferred rebuild (see Slices)
+        self.slices = Slices()
         self._mask_arg = None if mask is None else np.asarray(mask, dtype=bool)
         self._frame = 0
+        #: heavy operations done so far (block advances, rebuilds, switches, rebuild slices): a
+        #: real-time caller skips optional work in a frame that already did one
+        self.heavy = 0
         self._last: np.ndarray | None = None  # the last emitted frame
         self._blend: Inertialization | None = None  # offset of the output [D]
         self._lblend: Inertialization | None = None  # offset of the levels [8, D], weighted by the gains
@@ -296,7 +310,7 @@ class FilterStream:
             lo = max(stale, deadline - 1 - self.bank.lookahead)
             if self._spare is None:
                 self._spare = np.zeros_like(self._ring)
-            self._deferred = _Deferred(first, deadline, stale, lo, deadline + self._lead[0], self._spare)
+            self._deferred = _Deferred(first, deadline, stale, lo, deadline + self._lead[0], self._spare, self.slices)
             return
         self._deferred = None
         self._stale = None if stale_from is None and d is None else stale
@@ -449,6 +463,7 @@ class FilterStream:
         held at frame 0.  `pre`: the levels and coefficients a deferred rebuild computed
         already (`placed`: and put in the ring).  Returns the (unblended) output at frame f - 1.
         """
+        self.heavy += 1
         if pre is None:
             window, c_prev, c_new = self._gather(f)
             pre = (self.bank.levels(window), c_prev, c_new)
@@ -517,6 +532,7 @@ class FilterStream:
 
     def _work_item(self, d: _Deferred) -> bool:
         """One slice of a deferred rebuild: a source fetch, or a few cascade levels. False: all done."""
+        self.heavy += 1
         if d.ranges:
             a, b = d.ranges.pop(0)
             d.xs.append(self._fetch(a, b))
@@ -530,7 +546,7 @@ class FilterStream:
             self._place(d.ring, f, 0, d.levels[0])
         if len(d.levels) > self.bank.n_levels:
             return False
-        for _ in range(LEVELS_PER_ITEM):
+        for _ in range(d.slices.levels):
             nxt = next(d.cascade, None)
             if nxt is not None:
                 self._place(d.ring, d.deadline, len(d.levels), nxt)
@@ -562,6 +578,7 @@ class FilterStream:
 
     def _advance(self) -> None:
         """The next block: extend levels 1..7 and the source by `block` frames, combine `block` outputs."""
+        self.heavy += 1
         m, cap, a = self.block, self._cap, self._a
         bases = np.array([(a - back) % cap for back in self._read_back]) * N_COEFFS
         vals = self._flat.take((self._rel + bases[:, None, None]).ravel(), axis=0)

@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 from .filterbank import FilterBank, FilterStream, gains_to_coeffs
+from .filterstream import THIN
 
 COARSE_RATE = 120.0  # Hz: the bands' grid (4 samples per 1/30 s tap)
 COARSE_FROM = 60.0  # Hz: runtimes faster than this filter their bands on the grid
@@ -77,6 +78,9 @@ class CoarseBands:
         self._off = self._count = self._base = 0
         #: grid frames between a change and its switch
         self.defer = max(DEFER_GRID, math.ceil(DEFER_FRAMES * COARSE_RATE / self.rate))
+        # many short frames before the switch (1 kHz: 25 of 1 ms): thinner work items
+        if self.defer * self.rate / COARSE_RATE >= 20:
+            self.stream.slices = THIN
 
     def need(self, n: int) -> int:
         """The last grid frame output frame n reads."""

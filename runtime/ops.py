@@ -56,7 +56,7 @@ def _rcos(x):
 
 
 def _unit(x):
-    return np.clip(x, 0.0, 1.0)
+    return np.minimum(np.maximum(x, 0.0), 1.0)  # np.clip's values in half its time (a hot kernel)
 
 
 def _smoothstep(x):

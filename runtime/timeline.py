@@ -47,7 +47,7 @@ class Segment(NamedTuple):
 class Dynamics:
     """State of behaviours, inputs, tempo phases and filter blend after some command."""
 
-    __slots__ = ("plan", "inh", "lead", "act", "presence", "inp", "phase_err", "tempo", "cycles", "filt", "warp", "blend",
+    __slots__ = ("plan", "inh", "inp_chans", "lead", "act", "presence", "inp", "phase_err", "tempo", "cycles", "filt", "warp", "blend",
                  "drive_t0", "drive_v0", "drive_slope", "drive_armed")
 
     def __init__(self, plan: Plan, *, tempo_warp: float = DEFAULT_TEMPO_WARP, filter_blend: float = DEFAULT_FILTER_BLEND, initial_filter: int = -1):
@@ -63,6 +63,9 @@ class Dynamics:
         self.inh = Inhibitions.of(plan)
         self.lead = Channels(np.where(self.inh.rival, 0.5, 1.0), np.ones(len(self.inh)))
         self.inp = Channels(plan.input_default, plan.input_follow)
+        # per input: its channel and every lagged copy of it (follow(x, T)), which its value sets
+        inputs = np.arange(len(plan.input_names))
+        self.inp_chans = tuple(((inputs == i) | (plan.input_source == i)).nonzero()[0] for i in inputs)
         # Phase of action a = tempo[a]·T + cycles[a] + phase_err(T): locked to the
         # master clock except while tempo matching pulls an error back to 0.
         self.phase_err = Channels(np.zeros(A), np.full(A, self.warp))
@@ -83,6 +86,7 @@ class Dynamics:
     def copy(self) -> "Dynamics":
         d = Dynamics.__new__(Dynamics)
         d.plan, d.warp, d.blend, d.inh, d.lead = self.plan, self.warp, self.blend, self.inh, self.lead.copy()
+        d.inp_chans = self.inp_chans  # never changed
         d.act, d.presence, d.inp = self.act.copy(), self.presence.copy(), self.inp.copy()
         d.phase_err, d.filt = self.phase_err.copy(), self.filt.copy()
         d.tempo, d.cycles = self.tempo.copy(), self.cycles.copy()
@@ -95,8 +99,8 @@ class Dynamics:
         if len(idx) == 0:
             return
         rise, fall = self.plan.behaviour_rise[idx], self.plan.behaviour_fall[idx]
-        now = self.act.state(t, idx)[0]
-        self.act.retarget(t, idx, target, np.where(target > now, rise, fall))
+        now = self.act.state(t, idx)
+        self.act.retarget(t, idx, target, np.where(target > now[0], rise, fall), now=now)
         present = (target > 0.0).astype(np.float64)
         was = self.presence.target[idx]
         keep = self.presence.dur[idx]  # unchanged presence keeps its segment
@@ -105,10 +109,11 @@ class Dynamics:
     def apply(self, ev: Event) -> None:
         t = ev.time
         if len(self.drive_v0):
-            self.drive_v0 = self.drives(np.array([t]))[0]
-            self.drive_t0[:] = t
-            # levels are linear between events, so their lowest since the last firing is at an event
-            self.drive_armed |= self.drive_v0 < 1.0 - DRIVE_REARM
+            if self.drive_t0[0] != t:  # (set together) a second event at one time (a Look's) finds them current
+                self.drive_v0 = self.drives(np.array([t]))[0]
+                self.drive_t0[:] = t
+                # levels are linear between events, so their lowest since the last firing is at an event
+                self.drive_armed |= self.drive_v0 < 1.0 - DRIVE_REARM
             if ev.derived:
                 self.drive_armed[int(ev.b)] = False
         self._apply(ev)
@@ -122,10 +127,12 @@ class Dynamics:
         """Raise behaviour b to `level`; a group's others fall to 0; b takes the lead over its rivals."""
         plan = self.plan
         g = plan.behaviour_group[b]
-        if g >= 0:  # a group's behaviours exclude each other
-            others = np.flatnonzero((plan.behaviour_group == g) & (np.arange(plan.n_behaviours) != b))
-            self._move_behaviours(t, others, np.zeros(len(others)))
-        self._move_behaviours(t, np.array([b]), np.array([max(level, 0.0)]))
+        level = max(level, 0.0)
+        if g >= 0:  # a group's behaviours exclude each other: b and its group's others move at once
+            idx = ((plan.behaviour_group == g) | (np.arange(plan.n_behaviours) == b)).nonzero()[0]
+            self._move_behaviours(t, idx, np.where(idx == b, level, 0.0))
+        else:
+            self._move_behaviours(t, np.array([b]), np.array([level]))
         lead, won = self.inh.leads_on_select(b)  # it takes the lead over its rivals
         if len(lead):
             self.lead.retarget(t, lead, won, plan.behaviour_rise[b])
@@ -139,8 +146,7 @@ class Dynamics:
 
     def set_input(self, t: float, i: int, value: float) -> None:
         # the input itself and every lagged copy of it (follow(x, T)) get the value
-        plan = self.plan
-        chans = np.flatnonzero((np.arange(len(plan.input_names)) == i) | (plan.input_source == i))
+        chans = self.inp_chans[i]
         self.inp.retarget(t, chans, np.full(len(chans), value))
 
     def set_tempo(self, t: float, a: int, factor: float) -> None:
@@ -175,12 +181,13 @@ class Dynamics:
         """A drive is sated while any of its sating behaviours is selected (target > 0)."""
         if not len(self.drive_v0):
             return
-        sated = (self.plan.drive_sated & (self.act.target > 0.0)[None, :]).any(axis=1)
+        sated = self.plan.drive_sated @ (self.act.target > 0.0)  # boolean: any sating behaviour selected
         self.drive_slope = np.where(sated, -self.plan.drive_decay, self.plan.drive_rate)
 
     def drives(self, t: np.ndarray) -> np.ndarray:
         """Drive levels at times t → [N, K]."""
-        return np.clip(self.drive_v0 + self.drive_slope * (t[:, None] - self.drive_t0), 0.0, 1.0)
+        v = self.drive_v0 + self.drive_slope * (t[:, None] - self.drive_t0)
+        return np.minimum(np.maximum(v, 0.0, out=v), 1.0, out=v)
 
     def next_urge(self) -> Event | None:
         """The select a drive fires when it reaches 1, at the exact time it does.
@@ -214,7 +221,8 @@ class Dynamics:
         return self.lead.position(t)
 
     def presences(self, t: np.ndarray) -> np.ndarray:
-        return np.clip(self.presence.position(t), 0.0, 1.0)
+        p = self.presence.position(t)
+        return np.minimum(np.maximum(p, 0.0, out=p), 1.0, out=p)
 
     def phases(self, t: np.ndarray, idx=slice(None)) -> np.ndarray:
         """Phase of actions idx at times t → [N, len(idx)]."""
@@ -240,6 +248,7 @@ class Timeline:
         self._times: list[float] = [e.time for e in self._events]
         self._states: list[Dynamics] = [initial]  # _states[k]: after the first k events
         self._drives = len(initial.plan.drive_names) > 0
+        self._urge: tuple[Dynamics, Event | None] | None = None  # (last state, its next_urge())
 
     @property
     def events(self) -> list[Event]:
@@ -251,7 +260,10 @@ class Timeline:
         state = self._states[-1]
         upcoming = self._times[n] if n < len(self._events) else np.inf
         if self._drives:
-            urge = state.next_urge()
+            # asked on every materialize of the same last state: its urge once (states are not changed once made)
+            if self._urge is None or self._urge[0] is not state:
+                self._urge = (state, state.next_urge())
+            urge = self._urge[1]
             if urge is not None and urge.time < upcoming:  # the drive fires first
                 self._events.insert(n, urge)
                 self._times.insert(n, urge.time)
@@ -307,9 +319,15 @@ class Timeline:
         if len(t) == 0:
             return
         self._materialize(float(t[-1]) if before is None else min(float(t[-1]), before))
-        k = np.searchsorted(np.asarray(self._times), t, side="right") if self._times else np.zeros(len(t), dtype=np.intp)
+        times = self._times
+        last = len(times) if before is None else bisect.bisect_left(times, before)
+        first, end = bisect.bisect_right(times, float(t[0])), bisect.bisect_right(times, float(t[-1]))
+        if min(first, last) == min(end, last):  # one state for the whole block (t is sorted): the common case
+            yield Segment(slice(0, len(t)), self.state_after(min(first, last)))
+            return
+        k = np.searchsorted(np.asarray(times), t, side="right") if times else np.zeros(len(t), dtype=np.intp)
         if before is not None:
-            k = np.minimum(k, bisect.bisect_left(self._times, before))
+            k = np.minimum(k, last)
         cuts = np.flatnonzero(np.diff(k)) + 1
         bounds = np.concatenate([[0], cuts, [len(t)]])
         for lo, hi in zip(bounds[:-1], bounds[1:]):

@@ -36,7 +36,9 @@ class Channels:
         return c
 
     def _s(self, t: np.ndarray, idx) -> np.ndarray:
-        return np.clip((t[..., None] - self.t0[idx]) / self.dur[idx], 0.0, 1.0)
+        s = np.subtract(t[..., None], self.t0[idx])
+        s /= self.dur[idx]
+        return np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)  # np.clip's values, in fewer µs
 
     def _moving(self, t: np.ndarray, idx) -> tuple[np.ndarray, np.ndarray]:
         """Channel indices (into idx) still on their ramp somewhere in t, and all of idx."""
@@ -52,7 +54,7 @@ class Channels:
         the few still moving are evaluated (most are settled at any time)."""
         t = np.asarray(t, dtype=np.float64)
         if isinstance(idx, slice) and idx == slice(None) and len(t):  # all channels: the common case
-            moving = np.flatnonzero(self.t0 + self.dur > t[0])
+            moving = (self.t0 + self.dur > t[0]).nonzero()[0]
             out = np.empty((len(t), len(self.t0)))
             out[:] = self.target
             cols = moving
@@ -84,7 +86,7 @@ class Channels:
         """Positions and velocities of channels idx at one time t (a command's start):
         `position` and `velocity` at [t], computed together (the same operations)."""
         t0, dur = self.t0[idx], self.dur[idx]
-        s = np.clip((t - t0) / dur, 0.0, 1.0)
+        s = np.minimum(np.maximum((t - t0) / dur, 0.0), 1.0)
         p0, v0, target = self.p0[idx], self.v0[idx], self.target[idx]
         one_s = 1.0 - s
         pos = (1.0 + 2.0 * s) * one_s * one_s * p0 + s * one_s * one_s * (dur * v0) + s * s * (3.0 - 2.0 * s) * target
@@ -93,8 +95,10 @@ class Channels:
         vel = (6.0 * s * (s - 1.0) * p0 + 6.0 * s * (1.0 - s) * target) / dur + (1.0 - s) * (1.0 - 3.0 * s) * v0
         return pos, vel
 
-    def retarget(self, t: float, idx: np.ndarray, target: np.ndarray, dur: np.ndarray | float | None = None) -> None:
-        """From time t, move channels `idx` toward `target` (over `dur`, else their own)."""
+    def retarget(self, t: float, idx: np.ndarray, target: np.ndarray, dur: np.ndarray | float | None = None,
+                 now: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """From time t, move channels `idx` toward `target` (over `dur`, else their own).
+        `now`: their `state(t, idx)`, if the caller has it already."""
         idx = np.atleast_1d(np.asarray(idx, dtype=np.intp))
         target = np.asarray(target, dtype=np.float64)
         if target.shape != idx.shape:
@@ -110,7 +114,8 @@ class Channels:
         if not change.any():
             return
         sel = idx[change]
-        p, v = self.state(t, sel)  # where each changed channel is now: its new segment's start
+        # where each changed channel is now: its new segment's start
+        p, v = self.state(t, sel) if now is None else (now[0][change], now[1][change])
         self.t0[sel] = t
         self.p0[sel] = p
         self.v0[sel] = v

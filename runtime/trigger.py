@@ -80,6 +80,14 @@ class TriggerEvents:
         """u in [0, 1) inside an event, 0 outside (where the shape is held at its start);
         0 before local time 0 and at non-finite times."""
         t = np.asarray(t, dtype=np.float64)
+        if t.size:
+            lo, hi = float(t.min()), float(t.max())
+            if lo >= 0.0 and hi < TRIGGER_PERIOD:  # the common case (NaN fails both tests): no mask, no fold
+                self._extend(hi)
+                k = np.searchsorted(self._starts, t, side="right") - 1
+                since = t - self._starts[np.maximum(k, 0)]
+                inside = (k >= 0) & (since < self.length)
+                return np.where(inside, since / self.length, 0.0)
         out = np.zeros_like(t)
         ok = np.isfinite(t) & (t >= 0.0)
         if not ok.any():

@@ -9,7 +9,6 @@ from animotion.compiler import compile_source
 from animotion.runtime import commands as C
 from animotion.runtime.engine import Runtime, render
 from animotion.runtime.filterbank import FilterBank
-from animotion.runtime.filterstream import PREFETCH
 from animotion.runtime.multirate import catmull_rom, uses_coarse_grid
 
 NERVOUS = [2.0, 2.0, 1.6, 1.3, 1.0, 1.0, 1.0]
@@ -168,7 +167,7 @@ def test_a_commands_rebuild_is_spread_over_the_frames_before_its_switch(burst, r
         per_step.append(0)
         rt.step()
     assert sum(per_step) > rt._bank.lookahead  # the new 8.5 s of future were evaluated ...
-    assert max(per_step) <= PREFETCH + 64, per_step[:20]  # ... at most a slice and a refill a step
+    assert max(per_step) <= rt._stream.slices.fetch + 64, per_step[:20]  # ... at most a slice and a refill a step
     assert sum(1 for n in per_step[:40] if n > 64) >= 2, per_step[:40]  # in more than one step
     assert rt._stream.switch_frame is None  # and it has switched
 
