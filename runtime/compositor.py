@@ -24,6 +24,7 @@ two behaviours that inhibit each other compete through the lead (inhibition.py).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Generator
 
 import numpy as np
 
@@ -31,6 +32,7 @@ from .inhibition import Inhibitions
 from .ops import _smoothstep
 from .plan import N_BANDS, Plan
 from .programs import Batch, Programs
+from .staged import drain
 from .timeline import Dynamics
 
 FILTER_START = 0.5  # seconds over which filter gains ease in from 1 at t = 0
@@ -92,8 +94,12 @@ class Compositor:
         return act if factor is None else act * factor
 
     def frames(self, dyn: Dynamics, t: np.ndarray, filtering: bool) -> Frames:
-        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            fr = self._frames(dyn, t, filtering)
+        return drain(self.frames_staged(dyn, t, filtering))  # (floating-point warnings off)
+
+    def frames_staged(self, dyn: Dynamics, t: np.ndarray, filtering: bool) -> Generator[None, None, Frames]:
+        """`frames`, in stages of ~0.1 ms (runtime/staged.py; run them with numpy's
+        floating-point warnings off, as `Staged` does)."""
+        fr = yield from self._frames(dyn, t, filtering)
         bad = ~np.isfinite(fr.x)
         if bad.any():  # an expression overflowed: that DOF holds its rest pose for the frame
             self.nonfinite += int(bad.sum())
@@ -110,13 +116,15 @@ class Compositor:
         self._memos = [(dyn, m)] + self._memos[:7]
         return m
 
-    def _frames(self, dyn: Dynamics, t: np.ndarray, filtering: bool) -> Frames:
+    def _frames(self, dyn: Dynamics, t: np.ndarray, filtering: bool) -> Generator[None, None, Frames]:
         N, D = len(t), len(self.rest)
         # Between commands most blocks see settled behaviours: weights are then
         # one row for the whole block, computed once per state.
         memo = self._steady(dyn)
         steady = N > 1 and t[0] >= memo.since
         act, presence, w, active, kappa = self._weights(dyn, t, memo, steady)
+        if not (steady and memo.lay is not None):  # weights were computed: a stage of their own
+            yield
         # sums kept DOF-major ([D, N]) so each mapping adds into one contiguous row
         num = np.zeros((D, N))
         den = np.zeros((D, 1 if steady else N))
@@ -124,7 +132,7 @@ class Compositor:
             phases = dyn.phases(t, active)
             inputs = dyn.inp.position(t) if self.any_inputs else None
             lay = self._plan(dyn, t, memo, steady, active)
-            self._accumulate(lay, phases, inputs, w[:, active], steady, num, den)
+            yield from self._accumulate(lay, phases, inputs, w[:, active], steady, num, den)
         # the paper's convex sum; a DOF no weighted action covers sits at rest
         if steady:  # one row of weights: divide the sums in place
             covered = den[:, 0] > 0.0
@@ -243,12 +251,13 @@ class Compositor:
         self._layouts[key] = lay  # now the most recent
         return lay
 
-    def _accumulate(self, lay: "_Layout", phases, inputs, w, steady: bool, num, den) -> None:
+    def _accumulate(self, lay: "_Layout", phases, inputs, w, steady: bool, num, den) -> Generator[None, None, None]:
         """num[d] = Σ w·v and den[d] = Σ w over the mappings on DOF d, in action order
         (the same additions as one mapping at a time: padding rows add an exact 0)."""
         N = phases.shape[0]
         cols = np.ascontiguousarray(phases.T)  # each clock's phases contiguous
-        R = lay.batch.run(cols, inputs, np.empty((len(lay.evals), N)))
+        R = yield from lay.batch.run_staged(cols, inputs, np.empty((len(lay.evals), N)))
+        yield
         M = len(lay.func)
         v = np.empty((M + 1, N))
         v[M] = 0.0

@@ -10,8 +10,9 @@ Hz and a 1 kHz run agree at their common times, and stepwise equals batch.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Generator
 
 import numpy as np
 
@@ -25,10 +26,17 @@ from .events import Event, Kind, idle_events
 from .keyframes import evaluate as curve_at
 from .plan import Plan
 from .programs import Programs
+from .staged import Staged, drain
 from .status import RuntimeStatus, snapshot
 from .timeline import DEFAULT_TEMPO_WARP, Dynamics, Timeline
 
 CHUNK = 16384  # frames per batch block: big enough for numpy, small enough for memory
+# At high rates a live command acts this long after the frame it follows (8 frames at 1 kHz),
+# so that its evaluation is done in stages over the frames before it shows (runtime/staged.py):
+# evaluating a block of a moving state is ~0.6 ms, most of a 1 ms frame.
+LEAD_TIME = 0.008
+LEAD_FROM = 500.0  # Hz: slower runtimes act on a command at once (a frame has time for it)
+STAGE_BUDGET = 0.3  # of a frame period: a step advances a staged block while under it
 STREAM_BLOCK = 128  # frames a block of the per-frame stream (rates up to 60 Hz): docs/filterbank.md
 
 
@@ -53,6 +61,17 @@ def entry_frame(t: float, rate: float) -> int:
     while f > 1 and (f - 1) / rate > t:
         f -= 1
     while f / rate <= t:
+        f += 1
+    return f
+
+
+def seen_from(t: float, rate: float) -> int:
+    """The first frame that sees an event at time t (each frame sees the events at or
+    before its own time)."""
+    f = max(0, math.ceil(t * rate - 1e-9))
+    while f > 0 and (f - 1) / rate >= t:
+        f -= 1
+    while f / rate < t:
         f += 1
     return f
 
@@ -175,6 +194,7 @@ class Runtime:
         self._coarse_cache: list[tuple[int, int, Frames]] | None = None
         self._block_fr: Frames | None = None  # frames computed ahead, with gains (coarse path)
         self._next_block: tuple | None = None  # the block after it, computed in a quiet frame
+        self._staged: tuple[int, Staged] | None = None  # (start, its evaluation in stages): the next block
         # plans built ahead for commands that may come: (state, its behaviours' targets,
         # behaviours left, time); see _foresee
         self._foreseen: tuple | None = None
@@ -184,9 +204,13 @@ class Runtime:
         # `_pending` is the time of the first event it has not seen yet (None: not known).
         self._present = 0
         self._pending: float | None = None
+        self._epoch = 0  # counts the changes of the present (commands, entries): a staged fetch's validity
         self._computed = 0  # calls of compute_at (a step that made one does no rebuild slice)
         # called with the events each live command resolves to (a recorder: runtime/recorder.py)
         self.listeners: list[Callable[[list[Event]], None]] = []
+        #: a live command (`command`) acts this many frames after the last frame returned
+        #: (0: at it, as below LEAD_FROM Hz and without a filter)
+        self.lead_frames = 0
         if self.filtering:
             from .filterbank import FilterBank, FilterStream
             from .multirate import CoarseBands, uses_coarse_grid
@@ -196,6 +220,9 @@ class Runtime:
             if uses_coarse_grid(self.rate):
                 self._coarse = CoarseBands(self.rate, self._coarse_x, self._coarse_gains, mask)
                 self._bank, self._stream = self._coarse.bank, self._coarse.stream
+                if self.rate >= LEAD_FROM:
+                    self.lead_frames = math.ceil(LEAD_TIME * self.rate - 1e-9)
+                    self._stream.source_staged = self._coarse_x_staged  # a rebuild's fetches in stages too
             else:
                 self._bank = FilterBank(self.rate)
                 self._stream = FilterStream(self._bank, self._source_x, self._source_gains, mask=mask, block=STREAM_BLOCK)
@@ -209,13 +236,21 @@ class Runtime:
 
     def compute_at(self, t: np.ndarray, out: np.ndarray | None = None, before: float | None = None) -> Frames:
         """Unfiltered frames at the sorted times t (any times: the motion is a function of time)."""
+        return drain(self.compute_staged(t, out, before))
+
+    def compute_staged(self, t: np.ndarray, out: np.ndarray | None = None,
+                       before: float | None = None) -> Generator[None, None, Frames]:
+        """`compute_at` in stages of ~0.1 ms (runtime/staged.py): the state the frames see
+        (replaying the events before them), then each state's evaluation."""
         D, B = self.plan.n_dofs, self.plan.n_behaviours
         self._computed += 1
         x = np.empty((len(t), D)) if out is None else out
         act = np.empty((len(t), B))
         gains = np.empty((len(t), 8)) if self.filtering else None
         for sl, dyn in self.timeline.segments(t, before):
-            fr = self.compositor.frames(dyn, t[sl], self.filtering)
+            if sl.start == 0:
+                yield  # the states are made: a stage of their own after a command
+            fr = yield from self.compositor.frames_staged(dyn, t[sl], self.filtering)
             x[sl], act[sl] = fr.x, fr.activations
             if gains is not None:
                 gains[sl] = fr.gains
@@ -244,19 +279,28 @@ class Runtime:
 
     def _coarse_frames(self, start: int, stop: int) -> Frames:
         """The motion at grid times m / COARSE_RATE for the coarse bands (present state extrapolated)."""
+        return drain(self._coarse_frames_staged(start, stop))
+
+    def _coarse_frames_staged(self, start: int, stop: int) -> Generator[None, None, Frames]:
+        """`_coarse_frames` in stages (a rebuild's fetch at high rates, runtime/staged.py)."""
         # the last two ranges: a rebuild asks for the past again between its source and gains
         cached = self._coarse_cache or []
         c = next((c for c in cached if c[0] <= start and stop <= c[1]), None)
         if c is None:
             span = max(stop - start, 64)
             t = np.arange(start, start + span, dtype=np.float64) / self._coarse.grid_rate
-            c = (start, start + span, self.compute_at(t, before=self._cutoff(self._present)))
-            self._coarse_cache = [c] + cached[:1]
+            epoch = self._epoch
+            c = (start, start + span, (yield from self.compute_staged(t, before=self._cutoff(self._present))))
+            if epoch == self._epoch:  # no command or event came in between: still the present's
+                self._coarse_cache = [c] + (self._coarse_cache or [])[:1]
         i, j = start - c[0], stop - c[0]
         return Frames(c[2].x[i:j], c[2].activations[i:j], c[2].gains[i:j])
 
     def _coarse_x(self, start: int, stop: int) -> np.ndarray:
         return self._coarse_frames(start, stop).x
+
+    def _coarse_x_staged(self, start: int, stop: int) -> Generator[None, None, np.ndarray]:
+        return (yield from self._coarse_frames_staged(start, stop)).x
 
     def _coarse_gains(self, start: int, stop: int) -> np.ndarray:
         return self._coarse_frames(start, stop).gains
@@ -279,20 +323,23 @@ class Runtime:
             if self._pending < n / self.rate:  # a scheduled (or drive's) event has happened: it enters now
                 self._enter(n)
             if self._coarse is not None:
+                t0 = time.perf_counter()
                 stream = self._stream
                 heavy = self._computed + stream.heavy  # heavy work so far: motion computed, the bands' blocks and switches
                 fr = self._ahead(n)
                 i = n - self._block_start
                 w, first = self._block_w
                 y = self._coarse.at(n, fr.x[i], self._block_c[i], w[i], int(first[i]))
+                # the next block's evaluation under way comes first: it cannot wait past its start
+                staged = self._staged is not None and self._compute_ahead(n, t0)
                 # a command's rebuild, a slice a frame (a frame that did other heavy work skips it while it can)
-                busy = self._coarse.work(n, busy=self._computed + stream.heavy != heavy)
+                busy = self._coarse.work(n, busy=staged or self._computed + stream.heavy != heavy) or staged
                 # then at most one optional piece of work, in a frame that did none: the bands' next
                 # block's motion, the next block of frames, a plan a command may need
                 if not busy and self._computed + stream.heavy == heavy:
                     busy = self._coarse.prefetch()
                 if not busy and self._computed + stream.heavy == heavy:
-                    self._compute_ahead(n)
+                    busy = self._compute_ahead(n, t0)
                 if not busy and self._computed + stream.heavy == heavy:
                     self._foresee(n)
             else:
@@ -318,34 +365,56 @@ class Runtime:
             self._stream.invalidate(n)
         self._present, self._pending, self._cache, self._coarse_cache = n, None, None, None
         self._foreseen = None
+        self._epoch += 1
 
     def _ahead(self, n: int) -> Frames:
         """The block of frames computed ahead that holds frame n (coarse path: with gains)."""
         fr = self._block_fr
         if fr is None or not (self._block_start <= n < self._block_start + len(fr.x)):
+            staged = self._staged
+            if staged is not None and staged[0] == n:  # computed ahead, in stages: what is left now
+                self._next_block, self._staged = staged[1].result(), None
             nxt = self._next_block
             if nxt is not None and nxt[0] == n:  # computed ahead in a quiet frame
                 self._block_start, fr, self._block_c, self._block_w = nxt
             else:
-                self._block_start, fr = n, self.compute(n, n + self._refill())
-                # what the block's frames combine their bands with, computed at once
-                self._block_c = self._coarse.coeffs(fr.gains)
-                self._block_w = self._coarse.weights(n, n + len(fr.x))
-            self._block_fr, self._next_block = fr, None
+                self._block_start, fr, self._block_c, self._block_w = drain(self._block_staged(n))
+            self._block_fr, self._next_block, self._staged = fr, None, None
         return fr
 
-    def _compute_ahead(self, n: int) -> None:
+    def _block_staged(self, start: int) -> Generator[None, None, tuple]:
+        """The block of frames from `start` (`_refill()` of them) with what its frames combine
+        their bands with: (start, frames, coefficients, weights), in stages."""
+        fr = yield from self.compute_staged(np.arange(start, start + self._refill(), dtype=np.float64) / self.rate)
+        return start, fr, self._coarse.coeffs(fr.gains), self._coarse.weights(start, start + len(fr.x))
+
+    def _compute_ahead(self, n: int, t0: float) -> bool:
         """In a quiet frame: the block after the current one, if it is due within 16 frames
         (so that its refill does not land in a frame that already has work: a rebuild's
-        switch, a slice).  The same frames a refill would compute; a command drops them."""
+        switch, a slice), in stages while this step is under STAGE_BUDGET of a frame
+        (started at perf_counter `t0`).  The same frames a refill would compute; a
+        command drops them.  True: it did some."""
         fr = self._block_fr
         if fr is None or self._next_block is not None:
-            return
+            return False
         start = self._block_start + len(fr.x)
-        if start - n > 16:
-            return
-        nxt = self.compute(start, start + self._refill())
-        self._next_block = (start, nxt, self._coarse.coeffs(nxt.gains), self._coarse.weights(start, start + len(nxt.x)))
+        if self._staged is None:
+            if start - n > 16:
+                return False
+            self._staged = (start, Staged(self._block_staged(start)))
+        staged = self._staged[1]
+        # stages while the next (as long as the last) still ends within the budget: one at least
+        budget = STAGE_BUDGET * self.period
+        while True:
+            s0 = time.perf_counter()
+            if staged.advance():
+                break
+            now = time.perf_counter()
+            if now + (now - s0) - t0 > budget:
+                break
+        if staged.done:
+            self._next_block, self._staged = staged.result(), None
+        return True
 
     def _foresee(self, n: int) -> None:
         """In a quiet frame: build the evaluation plan that a Select of a behaviour not
@@ -387,8 +456,12 @@ class Runtime:
             self._foreseen = (state, base, todo, t, key)
 
     def command(self, cmd: C.Command) -> None:
-        """Apply a command now (at the time of the last frame returned)."""
-        self.command_at(cmd, self.time)
+        """Apply a live command: at the time of the last frame returned, or at high rates
+        `lead_frames` frames later (its evaluation is spread over the frames before)."""
+        if self.lead_frames and self.frame > 0:
+            self.command_at(cmd, (self.frame - 1 + self.lead_frames) / self.rate)
+        else:
+            self.command_at(cmd, self.time)
 
     def command_at(self, cmd: C.Command, time: float) -> None:
         """Apply a command that takes effect at `time` (seconds on this runtime's clock,
@@ -396,6 +469,10 @@ class Runtime:
         events = self._resolve(cmd, float(time))
         for listener in self.listeners:
             listener(events)
+        first = seen_from(float(time), self.rate)
+        if self._coarse is not None and first > self.frame and self._block_fr is not None:
+            self._command_ahead(events, first)
+            return
         if self._coarse is not None:  # before the source changes; an event not yet entered enters too
             pending = self.timeline.first_event_from(self._cutoff(self._present)) if self._pending is None else self._pending
             self._coarse.invalidate(since=min(self.time, float(time), pending))
@@ -404,8 +481,28 @@ class Runtime:
         for ev in events:
             self.timeline.insert(ev)
         self._cache = self._coarse_cache = None
-        self._block_x = self._block_fr = self._next_block = self._foreseen = None
+        self._block_x = self._block_fr = self._next_block = self._staged = self._foreseen = None
         self._present, self._pending = self.frame, None
+        self._epoch += 1
+        self._span = min(64, self.block)
+
+    def _command_ahead(self, events: list[Event], first: int) -> None:
+        """Events that no frame before `first` sees (a later frame than the next): frames
+        computed ahead before it stay, the rest are computed again; the filter's
+        look-ahead, which never reads a future event, takes them in when their time has
+        come (as a scene's), so it changes nothing now."""
+        for ev in events:
+            self.timeline.insert(ev)
+        fr = self._block_fr
+        keep = first - self._block_start
+        if keep <= 0:
+            self._block_fr = None
+        elif keep < len(fr.x):
+            w, nodes = self._block_w
+            self._block_fr = Frames(fr.x[:keep], fr.activations[:keep], fr.gains[:keep])
+            self._block_c, self._block_w = self._block_c[:keep], (w[:keep], nodes[:keep])
+        self._next_block = self._staged = self._foreseen = None
+        self._pending = None  # it may come first
         self._span = min(64, self.block)
 
     def prime(self) -> None:
@@ -418,6 +515,8 @@ class Runtime:
             self._stream.prime()
             if self._coarse is not None:
                 self._ahead(self.frame)
+                if self._staged is not None:  # the next block, under way in stages: all of it
+                    self._next_block, self._staged = self._staged[1].result(), None
         elif self._block_x is None:
             self._block_start, self._block_x = self.frame, self.compute(self.frame, self.frame + self._refill()).x
 

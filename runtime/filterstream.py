@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING, Callable, NamedTuple, Union
 
 import numpy as np
 
+from .staged import Staged
+
 if TYPE_CHECKING:
     from .filterbank import FilterBank
 
@@ -125,7 +127,7 @@ class Slices(NamedTuple):
     levels: int = 2
 
 
-THIN = Slices(128, 1)  # for callers with many short frames before a switch
+THIN = Slices(256, 1)  # for callers with many short frames before a switch
 
 
 class _Deferred:
@@ -144,11 +146,14 @@ class _Deferred:
         self.cs: list[np.ndarray] = []  # their gain coefficients (callable gains only)
         self.levels: list[np.ndarray] = []  # G_0 (the window), G_1 .. as computed (and put in `ring`)
         self.cascade = None  # the iterator computing G_1 .. G_7
+        self.fetching: tuple[int, int, Staged] | None = None  # a source fetch under way, in stages
 
-    def remaining(self, n_levels: int) -> int:
-        """Work items left (fetches, then cascade slices)."""
-        left = n_levels + 1 - max(1, len(self.levels))
-        return len(self.ranges) + -(-left // self.slices.levels)
+    def remaining(self, n_levels: int, fetch_items: int = 1) -> int:
+        """Work items left (fetches, then cascade slices); a fetch is `fetch_items` items
+        where the source is evaluated in stages (one a item)."""
+        left = n_levels + 1 - len(self.levels)  # the window (G_0) is an item too
+        fetching = 0 if self.fetching is None else max(1, fetch_items - self.fetching[2].stages)
+        return len(self.ranges) * fetch_items + fetching + -(-left // self.slices.levels)
 
 
 class FilterStream:
@@ -194,6 +199,10 @@ class FilterStream:
         #: heavy operations done so far (block advances, rebuilds, switches, rebuild slices): a
         #: real-time caller skips optional work in a frame that already did one
         self.heavy = 0
+        #: source_staged(start, stop): the source's frames as a staged computation
+        #: (runtime/staged.py), for a caller that spreads a rebuild's fetches over frames
+        self.source_staged: Callable | None = None
+        self._fetch_stages = 6  # stages a staged fetch took last time (the work estimate)
         self._last: np.ndarray | None = None  # the last emitted frame
         self._blend: Inertialization | None = None  # offset of the output [D]
         self._lblend: Inertialization | None = None  # offset of the levels [8, D], weighted by the gains
@@ -203,6 +212,7 @@ class FilterStream:
         self._deferred: _Deferred | None = None  # a rebuild spread over the frames before its switch
         self._built = False
         self._prefetched: int | None = None  # the far frame prefetch() last asked for
+        self._prefetching: tuple[int, Staged] | None = None  # (that frame, its staged fetch) under way
         m, n = self.block, bank.n_levels
         # While the current block starts at frame a, G_k is known for frames < a + lead[k]:
         # level 7 just covers the block, each lower level is its kernel's width and one
@@ -233,7 +243,8 @@ class FilterStream:
     @property
     def pending_work(self) -> int:
         """Work items a deferred change still needs before its switch (0: none)."""
-        return 0 if self._deferred is None else self._deferred.remaining(self.bank.n_levels)
+        d = self._deferred
+        return 0 if d is None else d.remaining(self.bank.n_levels, self._fetch_stages if self.source_staged else 1)
 
     @property
     def gains(self) -> Union[GainSource, np.ndarray]:
@@ -328,24 +339,36 @@ class FilterStream:
     def prefetch(self) -> bool:
         """Ask the source now for the frames the next block will fetch, so that a caller
         caching them (the runtime does) has them ready when the block comes; changes no
-        output.  False: nothing to ask (not built, or asked already)."""
+        output.  With `source_staged`, one stage of it a call.  False: nothing to ask (not
+        built, or asked already)."""
         if not self._built:
             return False
         far = self._a + self._lead[0]  # what _advance fetches next
-        if self._prefetched == far:
-            return False
-        self._prefetched = far
-        self.source(far, far + self.block)
-        if self._const is None:
-            self._gains_arg(far, far + self.block)
+        going = self._prefetching
+        if going is not None and going[0] != far:  # a block came in between: that one is moot
+            going = self._prefetching = None
+        if going is None:
+            if self._prefetched == far:
+                return False
+            self._prefetched = far
+            if self.source_staged is None:
+                self.source(far, far + self.block)
+                if self._const is None:
+                    self._gains_arg(far, far + self.block)
+                return True
+            going = self._prefetching = (far, Staged(self.source_staged(far, far + self.block)))
+        if going[1].advance():
+            self._prefetching = None
+            if self._const is None:
+                self._gains_arg(far, far + self.block)
         return True
 
     def prime(self) -> None:
         """Do the work the next next() would do first (fill or rebuild the look-ahead) now,
         and all of a deferred rebuild's slices (its switch still comes at its frame)."""
         self._due()
-        if self._deferred is not None:
-            self.work(self.pending_work)
+        while self._deferred is not None and self._work_item(self._deferred):
+            pass
 
     def _due(self) -> None:
         """What must happen before frame `frame` is output: the first fill, or a change's switch."""
@@ -367,7 +390,10 @@ class FilterStream:
         return c
 
     def _fetch(self, start: int, stop: int) -> np.ndarray:
-        x = np.asarray(self.source(start, stop), dtype=np.float64)
+        return self._checked(self.source(start, stop), start, stop)
+
+    def _checked(self, x, start: int, stop: int) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
         if x.ndim == 1:
             x = x[:, None]
         if x.shape[0] != stop - start:
@@ -533,17 +559,30 @@ class FilterStream:
     def _work_item(self, d: _Deferred) -> bool:
         """One slice of a deferred rebuild: a source fetch, or a few cascade levels. False: all done."""
         self.heavy += 1
+        if d.fetching is None and d.ranges and self.source_staged is not None:
+            a, b = d.ranges.pop(0)
+            d.fetching = (a, b, Staged(self.source_staged(a, b)))
+        if d.fetching is not None:  # one stage of the fetch
+            a, b, fetch = d.fetching
+            if fetch.advance():
+                d.fetching = None
+                self._fetch_stages = max(1, fetch.stages)
+                d.xs.append(self._checked(fetch.result(), a, b))
+                if self._const is None:
+                    d.cs.append(self._gains(a, b))
+            return True
         if d.ranges:
             a, b = d.ranges.pop(0)
             d.xs.append(self._fetch(a, b))
             if self._const is None:
                 d.cs.append(self._gains(a, b))
             return True
-        if not d.levels:  # the window: the kept past, then the new source
+        if not d.levels:  # the window: the kept past, then the new source (an item of its own)
             h, f = self.bank.lookahead, d.deadline
             d.levels = [np.concatenate([self._ring_source(f - 1 - h, d.lo), *d.xs])]
             d.cascade = self.bank.iter_levels(d.levels[0])
             self._place(d.ring, f, 0, d.levels[0])
+            return True
         if len(d.levels) > self.bank.n_levels:
             return False
         for _ in range(d.slices.levels):
@@ -606,6 +645,7 @@ class FilterStream:
         """Rebuild from the changed source and blend from the old prediction to the new."""
         old = self._old
         self._old = None
+        self._prefetched = self._prefetching = None  # of the old source: ask the new one
         # older offsets are part of the old prediction, hence of the new ones
         self._blend = self._lblend = None
         f = self._frame

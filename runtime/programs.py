@@ -5,12 +5,15 @@ Each program is a few register instructions (see `ops.py`). Constant programs
 """
 from __future__ import annotations
 
+from typing import Generator
+
 import numpy as np
 
 from . import noise as noise_mod
 from .keyframes import evaluate as keys_at
 from .ops import OPS
 from .plan import Plan
+from .staged import drain
 from .trigger import TriggerEvents
 
 _KIND = [op.kind for op in OPS]
@@ -22,6 +25,10 @@ _DIV = next(i for i, op in enumerate(OPS) if op.name == "div")
 # row kinds of a specialized program (Programs._specialize), hottest first
 _K_BINARY, _K_UNARY, _K_CONST, _K_TIME, _K_NOISE, _K_INPUT, _K_TRIGGER, _K_TERNARY, _K_KEYS = range(9)
 _K_OF = {"binary": _K_BINARY, "unary": _K_UNARY, "time": _K_TIME, "input": _K_INPUT, "ternary": _K_TERNARY}
+# A node's weight in `Batch.run_staged`'s runs: ~1.5 µs of arithmetic is 1; a constant or
+# a time costs ~nothing, a noise lookup ~12 µs, a trigger (its events and shape) ~30 µs.
+_WEIGHT = {_K_CONST: 0, _K_TIME: 0, _K_INPUT: 0, _K_NOISE: 8, _K_TRIGGER: 20, _K_KEYS: 12}
+STAGE_WEIGHT = 48  # ~70 µs of nodes between pauses
 
 
 class Programs:
@@ -180,12 +187,36 @@ class Batch:
                 row[5] = tuple(vn for _, vn in row[5])
         self.nodes = [tuple(r) for r in keep]
         self.size = len(nodes)
+        # the nodes in runs of about STAGE_WEIGHT (a lookup weighs more than arithmetic):
+        # `run_staged` pauses between runs
+        self.runs: list[list[tuple]] = [[]]
+        weight = 0
+        for row in self.nodes:
+            if weight >= STAGE_WEIGHT:
+                self.runs.append([])
+                weight = 0
+            self.runs[-1].append(row)
+            weight += _WEIGHT.get(row[0], 1)
 
     def run(self, taus: np.ndarray, inputs: np.ndarray | None, out: np.ndarray) -> np.ndarray:
         """The values [E, N] into `out`, at clock times taus [J, N] with inputs [N, I]."""
+        return drain(self.run_staged(taus, inputs, out))
+
+    def run_staged(self, taus: np.ndarray, inputs: np.ndarray | None, out: np.ndarray) -> Generator[None, None, np.ndarray]:
+        """`run`, pausing (yield) between runs of nodes of ~0.1 ms: a real-time caller spreads
+        one evaluation over several frames (runtime/staged.py).  Returns the values."""
         regs: list = [None] * self.size
         noise = noise_mod.noise_prepared
-        for kind, fn, dst, a, b, cc in self.nodes:
+        for k, nodes in enumerate(self.runs):
+            if k:
+                yield
+            self._run(nodes, regs, taus, inputs, noise)
+        for e, vn in enumerate(self.outputs):
+            out[e] = regs[vn]  # a constant (a float) fills its row
+        return out
+
+    def _run(self, nodes: list[tuple], regs: list, taus: np.ndarray, inputs: np.ndarray | None, noise) -> None:
+        for kind, fn, dst, a, b, cc in nodes:
             if kind == _K_BINARY:
                 regs[dst] = fn(regs[a], regs[b])
             elif kind == _K_UNARY:
@@ -210,6 +241,3 @@ class Batch:
                 regs[dst] = self.programs.run(int(self.programs.plan.trig_shape[a]), u, inputs)
             else:  # ternary
                 regs[dst] = fn(regs[a], regs[b], regs[cc])
-        for e, vn in enumerate(self.outputs):
-            out[e] = regs[vn]  # a constant (a float) fills its row
-        return out

@@ -36,12 +36,14 @@ def plan():
 
 
 def _live(plan, rate, seconds, filt=None):
-    """The scene's commands given live, each right after the frame at its time."""
+    """The scene's commands given live, each right after the frame at its time — or, at
+    rates where a live command acts `lead_frames` after the frame it follows (1 kHz: 5),
+    that many frames earlier."""
     rt = Runtime(plan, rate=rate, behaviour="CALM", filter=filt)
     out = []
     for i in range(int(round(seconds * rate))):
         out.append(rt.step())
-        for cmd in LIVE.get(round(i / rate, 9), []):
+        for cmd in LIVE.get(round((i + rt.lead_frames) / rate, 9), []):
             rt.command(cmd)
     return np.array(out)
 
@@ -130,9 +132,9 @@ class _Counting(Runtime):
 
     computed = 0
 
-    def compute_at(self, t, out=None, before=None):
+    def compute_staged(self, t, out=None, before=None):  # every evaluation, at once or in stages, comes here
         self.computed += len(t)
-        return super().compute_at(t, out, before)
+        return (yield from super().compute_staged(t, out, before))
 
 
 @pytest.mark.parametrize("rate", [30.0, 1000.0])
@@ -148,7 +150,7 @@ def test_prime_does_the_first_steps_work_ahead_and_changes_nothing(plan, rate):
     for i in range(1, int(4.0 * rate)):
         if i == int(2.0 * rate):  # and after a live command, prime() does the rebuild
             for rt in (primed, plain):
-                rt.command(C.Select("JITTERY"))
+                rt.command_at(C.Select("JITTERY"), rt.time)  # at once (command() at 1 kHz acts later)
             primed.prime()
             primed.computed = 0
         a.append(primed.step())

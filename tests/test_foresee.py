@@ -24,12 +24,15 @@ def _session(plan, foresee: bool, monkeypatch) -> tuple[np.ndarray, list[int]]:
         rt.prime()
         out, built = [], []
         cmds = [C.Select("HAPPY"), C.Look(0.3, 0.6), C.Select("SURPRISED"), C.Select("SLEEPY"), C.Look(0.7, 0.4)]
+        before = 0
         for i in range(900):
-            before = rt.compositor.plans_built
             if i and i % 150 == 0:
+                before = rt.compositor.plans_built
                 rt.command(cmds[i // 150 - 1])
             out.append(rt.step())
-            if i and i % 150 == 0:
+            # the steps that take the command in: its own, and the lead_frames after it
+            # (at 1 kHz the command acts then, its block evaluated in stages before)
+            if i > 150 and i % 150 == rt.lead_frames:
                 built.append(rt.compositor.plans_built - before)
         return np.array(out), built
 

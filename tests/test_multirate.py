@@ -59,13 +59,13 @@ def test_stepwise_equals_batch_and_a_command_rebuilds_on_the_grid():
     np.testing.assert_allclose([rt.step() for _ in range(len(r.times))], r.values, atol=1e-9, rtol=0)
     # a command's rebuild reads ~8.5 s of the motion on the 120 Hz grid, not at 1 kHz
     counted = []
-    orig = rt.compute_at
+    orig = rt.compute_staged  # every evaluation, at once or in stages
 
     def counting(t, out=None, before=None):
         counted.append(len(t))
-        return orig(t, out, before)
+        return (yield from orig(t, out, before))
 
-    rt.compute_at = counting
+    rt.compute_staged = counting
     rt.command(C.Tempo("SINE", 1.5))
     for _ in range(20):
         rt.step()
@@ -122,7 +122,7 @@ def test_commands_closer_than_the_switch_delay_are_taken_in_together_and_batch_a
     assert uses_coarse_grid(rate)
     seconds = 4.0
     rt = Runtime(burst, rate=rate, behaviour="CALM", filter="LUGUBRIOUS")
-    times = {round(t * rate): cmds for t, cmds in LIVE.items()}
+    times = {round(t * rate) - rt.lead_frames: cmds for t, cmds in LIVE.items()}  # a live command acts lead_frames later
     assert len(times) == len(LIVE)  # each command after its own frame
     live, switches = [], []
     for i in range(int(seconds * rate)):
@@ -155,13 +155,13 @@ def test_a_commands_rebuild_is_spread_over_the_frames_before_its_switch(burst, r
     for _ in range(int(rate)):
         rt.step()
     per_step: list[int] = []
-    orig = rt.compute_at
+    orig = rt.compute_staged  # every evaluation, at once or in stages
 
     def counting(t, out=None, before=None):
         per_step[-1] += len(t)
-        return orig(t, out, before)
+        return (yield from orig(t, out, before))
 
-    rt.compute_at = counting
+    rt.compute_staged = counting
     rt.command(C.Select("ALERT"))
     for _ in range(int(0.3 * rate)):
         per_step.append(0)
@@ -179,8 +179,8 @@ def test_work_and_prime_change_no_output(burst):
         out = []
         for i in range(2500):
             out.append(rt.step())
-            if i == 1200:
-                rt.command(C.Select("ALERT"))
+            if i == 1200:  # at once (command(), at 1 kHz, would act lead_frames later: nothing to prime yet)
+                rt.command_at(C.Select("ALERT"), rt.time)
                 if mode == "prime":
                     rt.prime()
                     assert rt._stream.pending_work == 0 and rt._stream.switch_frame is not None
@@ -193,6 +193,6 @@ def test_work_and_prime_change_no_output(burst):
     for i in range(2500):
         lazy.append(lazy_rt.step())
         if i == 1200:
-            lazy_rt.command(C.Select("ALERT"))
+            lazy_rt.command_at(C.Select("ALERT"), lazy_rt.time)
     np.testing.assert_array_equal(paced, primed)
     np.testing.assert_array_equal(paced, np.array(lazy))

@@ -1,8 +1,10 @@
-"""The 1 kHz live step's heavy work comes one piece a frame.
+"""The 1 kHz live step's heavy work comes in small pieces, spread over frames.
 
-A piece (evaluating a block of motion, a rebuild slice's fetch, building an evaluation
-plan, switching the filter's bands) costs ~0.3-0.7 ms of a 1 ms frame; two in one frame
-were what pushed a step past its budget.  Counted, not timed (timing lives in
+Evaluating a block of motion (or a rebuild's fetch of the filter's look-ahead) costs
+~0.3-0.7 ms of a 1 ms frame, and building an evaluation plan ~0.3 ms; two in one frame
+were what pushed a step past its budget.  At 1 kHz a live command acts `lead_frames`
+after the frame it follows, every evaluation runs in stages (runtime/staged.py), and a
+frame does at most one other piece.  Counted, not timed (timing lives in
 benchmarks/runtime.py): a puppeteer's session, a command every 100 ms."""
 from __future__ import annotations
 
@@ -21,46 +23,76 @@ def pet():
     return build("pet.act").plan
 
 
-def test_no_step_does_two_heavy_pieces_of_work(pet):
+def test_no_step_evaluates_at_once_or_does_two_pieces_of_work(pet):
     rate = 1000.0
     rt = Runtime(pet, rate=rate, behaviour="CALM", filter="NERVOUS")
+    assert rt.lead_frames == 8
     rt.prime()
-    evaluations, depth, plans = [0], [0], [0]
-    compute_at, layout = rt.compute_at, rt.compositor._layout
+    step, depth = [0], [0]
+    seen = collections.Counter()
+    at_once: list[int] = []
+    staged, layout = rt.compute_staged, rt.compositor._layout
 
-    def counted_compute(t, out=None, before=None):
-        evaluations[0] += 1
+    def counted_evaluation(t, out=None, before=None):
+        began = step[0]
         depth[0] += 1
         try:
-            return compute_at(t, out, before)
+            result = yield from staged(t, out, before)
         finally:
             depth[0] -= 1
+        seen["evaluations"] += 1
+        seen["spread"] += step[0] > began
+        if step[0] == began:
+            at_once.append(began)
+        return result
+
+    plans = [0]
 
     def counted_layout(active, clocks):
         if depth[0] == 0 and (active.tobytes(), clocks) not in rt.compositor._layouts:
             plans[0] += 1  # a plan built on its own (foresight), not inside an evaluation
         return layout(active, clocks)
 
-    rt.compute_at, rt.compositor._layout = counted_compute, counted_layout
+    rt.compute_staged, rt.compositor._layout = counted_evaluation, counted_layout
     rng = np.random.default_rng(3)
     moods = ["HAPPY", "CALM", "NERVOUS", "SURPRISED", "SLEEPY", "AFRAID"]
-    seen = collections.Counter()
     for i in range(4000):
+        step[0] = i
         if i and i % 100 == 0:
             k = (i // 100) % 3
             rt.command(C.Select(moods[(i // 300) % len(moods)]) if k == 0 else
                        C.Look(float(rng.uniform(0.2, 0.8)), 0.5) if k == 1 else
                        C.Drive(float(rng.uniform(-0.5, 0.5)), 0.1))
-        evaluations[0] = plans[0] = 0
+        plans[0] = 0
         pending = rt._stream.switch_frame is not None
         y = rt.step()
-        switched = pending and rt._stream.switch_frame is None
-        work = evaluations[0] + plans[0]
-        assert work <= 1, (i, evaluations[0], plans[0])
-        assert not (switched and work), (i, "the switch frame did more")
-        seen["evaluations"] += evaluations[0]
+        assert plans[0] <= 1, (i, plans[0])
+        if pending and rt._stream.switch_frame is None:
+            seen["switches"] += 1
+            assert plans[0] == 0, (i, "the switch frame built a plan")
         seen["plans"] += plans[0]
-        seen["switches"] += switched
         assert np.isfinite(y).all()
-    # the work was there to be spread: blocks, rebuild slices, foreseen plans, switches
-    assert seen["evaluations"] > 400 and seen["plans"] > 10 and seen["switches"] >= 30, seen
+    assert at_once == [], at_once  # every block and every fetch of the look-ahead was spread
+    # the work was there to be spread: blocks, rebuild fetches, foreseen plans, switches
+    assert seen["spread"] > 300 and seen["plans"] > 10 and seen["switches"] >= 30, seen
+
+
+def test_a_live_command_acts_lead_frames_later_and_equals_one_given_for_then(pet):
+    """command() at 1 kHz = command_at() for the time lead_frames after the last frame."""
+    a = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+    b = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+    ya, yb = [], []
+    for i in range(1500):
+        if i == 700:
+            a.command(C.Select("HAPPY"))
+            b.command_at(C.Select("HAPPY"), (699 + b.lead_frames) / 1000.0)
+        ya.append(a.step())
+        yb.append(b.step())
+    ya, yb = np.array(ya), np.array(yb)
+    np.testing.assert_array_equal(ya, yb)
+    # and nothing moved before then: the frames up to the command's time are the unchanged run's
+    c = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+    yc = np.array([c.step() for _ in range(1500)])
+    first = 699 + a.lead_frames  # the first frame that sees it (at its own time: no change yet)
+    np.testing.assert_array_equal(ya[:first], yc[:first])
+    assert np.abs(ya[first + 20:] - yc[first + 20:]).max() > 1e-3  # then it acts
