@@ -120,14 +120,14 @@ def switch_blends(
 # (pet.act on the 120 Hz grid just after a command: ~0.4 ms, plus ~0.8 µs a frame while its
 # channels move), so thin slices multiply the work and thick ones fill a frame: the ~1280
 # frames of a rebuild are five fetches and four cascade items at 100 Hz (a 10 ms frame,
-# 12 frames to the switch), ten and seven at 1 kHz (1 ms frames, 25 to the switch), where
-# a 256-frame fetch was ~0.7 ms of a frame and 128 is ~0.55.
+# 12 frames to the switch).  At 1 kHz (25 frames to the switch) the fetches run in stages
+# (`source_staged`) and the cascade a level an item: no item is more than ~0.3 ms.
 class Slices(NamedTuple):
     fetch: int = 256
     levels: int = 2
 
 
-THIN = Slices(256, 1)  # for callers with many short frames before a switch
+THIN = Slices(256, 1)  # for callers with many short frames before a switch (with source_staged)
 
 
 class _Deferred:

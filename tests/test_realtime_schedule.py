@@ -96,3 +96,26 @@ def test_a_live_command_acts_lead_frames_later_and_equals_one_given_for_then(pet
     first = 699 + a.lead_frames  # the first frame that sees it (at its own time: no change yet)
     np.testing.assert_array_equal(ya[:first], yc[:first])
     assert np.abs(ya[first + 20:] - yc[first + 20:]).max() > 1e-3  # then it acts
+
+
+def test_a_live_session_freezes_its_heap_out_of_the_collectors_reach():
+    """After freeze_heap() a full collection no longer walks the program's objects (it took
+    ~70 ms for pet.act's ~40 k: seventy frames at 1 kHz).  In a subprocess: freezing is
+    process-wide, and a test process must not keep its garbage."""
+    import subprocess
+    import sys
+
+    code = (
+        "import gc\n"
+        "from animotion.compiler import build\n"
+        "from animotion.runtime.engine import Runtime\n"
+        "from animotion.runtime.realtime import freeze_heap\n"
+        "rt = Runtime(build('pet.act').plan, rate=1000.0, behaviour='CALM', filter='NERVOUS')\n"
+        "rt.prime()\n"
+        "before = len(gc.get_objects())\n"
+        "freeze_heap()\n"
+        "print(before, gc.get_freeze_count(), len(gc.get_objects()))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    before, frozen, left = map(int, out)
+    assert before > 10_000 and frozen >= 0.9 * before and left < 0.01 * before, out

@@ -78,6 +78,9 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
                                record=record)
     except OSError as e:
         raise AnimotionError(f"cannot listen on {host}:{port}: {e.strerror or e}") from None
+    from animotion.runtime.realtime import freeze_heap
+
+    freeze_heap()  # primed: no full garbage collection of the program's objects in a live frame
 
     # SIGTERM ends the preview like Ctrl-C does (a CI job or `kill` stops it cleanly)
     def terminate(signum, frame):

@@ -85,6 +85,7 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
     from animotion.runtime.input_devices import keyboard_pages
     from animotion.runtime.motor.process import MotorProcess
     from animotion.runtime.puppet import Kill, Puppeteer, PuppetMap, Quit
+    from animotion.runtime.realtime import freeze_heap
 
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
@@ -96,6 +97,7 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
 
         recorder = start_recording(record_path, path, plan, runtime, seed)
     runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
+    freeze_heap()  # no full garbage collection of the program's objects in a live frame
     mapping = PuppetMap(plan, faces=faces, moods=moods)
     puppeteer = Puppeteer(mapping)
     controller = open_controller(input_spec, keyboard_pages(mapping))

@@ -32,6 +32,7 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
     """Run a behaviour or a scene live on a robot (the simulated one by default), from its idle behaviour."""
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
+    from animotion.runtime.realtime import freeze_heap
 
     if join_show is not None and (behaviour is not None or scene is not None):
         raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
@@ -49,6 +50,7 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
         return
     runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name, idle=True)
     runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
+    freeze_heap()  # no full garbage collection of the program's objects in a live frame
     motor = MotorProcess(rig, rate, watchdog=watchdog)
     motor.start()  # DriverError (e.g. a missing port) is reported by run_guarded
     where = f" on {rig.port}" if rig.port else ""
