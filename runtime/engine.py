@@ -187,12 +187,13 @@ class Runtime:
         self.frame = 0  # index of the next frame step() returns
         self.time = 0.0  # time of the last frame returned
         self._cache: tuple[int, int, Frames] | None = None  # frames served to the filter stream
-        self._block_start, self._block_x = 0, None  # frames computed ahead (unfiltered plans)
+        self._block_start = 0
         self._stream = None
         self._bank = None
         self._coarse = None  # the bands on a coarse grid (runtimes above COARSE_RATE)
         self._coarse_cache: list[tuple[int, int, Frames]] | None = None
-        self._block_fr: Frames | None = None  # frames computed ahead, with gains (coarse path)
+        self._block_fr: Frames | None = None  # frames computed ahead (unfiltered plans, and the coarse path)
+        self._block_c = self._block_w = None  # coarse path: the block's coefficients and weights
         self._next_block: tuple | None = None  # the block after it, computed in a quiet frame
         self._staged: tuple[int, Staged] | None = None  # (start, its evaluation in stages): the next block
         # plans built ahead for commands that may come: (state, its behaviours' targets,
@@ -209,19 +210,17 @@ class Runtime:
         # called with the events each live command resolves to (a recorder: runtime/recorder.py)
         self.listeners: list[Callable[[list[Event]], None]] = []
         #: a live command (`command`) acts this many frames after the last frame returned
-        #: (0: at it, as below LEAD_FROM Hz and without a filter)
-        self.lead_frames = 0
+        #: (0: at it, as below LEAD_FROM Hz)
+        self.lead_frames = math.ceil(LEAD_TIME * self.rate - 1e-9) if self.rate >= LEAD_FROM else 0
         if self.filtering:
             from .filterbank import FilterBank, FilterStream
             from .multirate import CoarseBands, uses_coarse_grid
 
             mask = plan.dof_filtered.astype(bool)
-            self._block_c = self._block_w = None  # coarse path: the block's coefficients and weights
             if uses_coarse_grid(self.rate):
                 self._coarse = CoarseBands(self.rate, self._coarse_x, self._coarse_gains, mask)
                 self._bank, self._stream = self._coarse.bank, self._coarse.stream
                 if self.rate >= LEAD_FROM:
-                    self.lead_frames = math.ceil(LEAD_TIME * self.rate - 1e-9)
                     self._stream.source_staged = self._coarse_x_staged  # a rebuild's fetches in stages too
             else:
                 self._bank = FilterBank(self.rate)
@@ -345,10 +344,11 @@ class Runtime:
             else:
                 y = self._stream.next()
         else:
-            i = n - self._block_start
-            if self._block_x is None or not 0 <= i < len(self._block_x):
-                self._block_start, self._block_x, i = n, self.compute(n, n + self._refill()).x, 0
-            y = self._block_x[i]  # a row of a block that is never read again: the caller's to keep or change
+            t0 = time.perf_counter()
+            computed = self._computed
+            y = self._ahead(n).x[n - self._block_start]  # a row of a block never read again: the caller's
+            if self.lead_frames and self._computed == computed:  # the next block, in stages, in quiet frames
+                self._compute_ahead(n, t0)
         self.time = n / self.rate
         self.frame = n + 1
         if n % 4096 == 4095:  # keep a long puppet session's command history bounded
@@ -368,7 +368,8 @@ class Runtime:
         self._epoch += 1
 
     def _ahead(self, n: int) -> Frames:
-        """The block of frames computed ahead that holds frame n (coarse path: with gains)."""
+        """The block of frames computed ahead that holds frame n (the coarse path's with what
+        its frames combine their bands with)."""
         fr = self._block_fr
         if fr is None or not (self._block_start <= n < self._block_start + len(fr.x)):
             staged = self._staged
@@ -386,6 +387,8 @@ class Runtime:
         """The block of frames from `start` (`_refill()` of them) with what its frames combine
         their bands with: (start, frames, coefficients, weights), in stages."""
         fr = yield from self.compute_staged(np.arange(start, start + self._refill(), dtype=np.float64) / self.rate)
+        if self._coarse is None:
+            return start, fr, None, None
         return start, fr, self._coarse.coeffs(fr.gains), self._coarse.weights(start, start + len(fr.x))
 
     def _compute_ahead(self, n: int, t0: float) -> bool:
@@ -470,7 +473,7 @@ class Runtime:
         for listener in self.listeners:
             listener(events)
         first = seen_from(float(time), self.rate)
-        if self._coarse is not None and first > self.frame and self._block_fr is not None:
+        if (self._coarse is not None or self._stream is None) and first > self.frame and self._block_fr is not None:
             self._command_ahead(events, first)
             return
         if self._coarse is not None:  # before the source changes; an event not yet entered enters too
@@ -481,7 +484,7 @@ class Runtime:
         for ev in events:
             self.timeline.insert(ev)
         self._cache = self._coarse_cache = None
-        self._block_x = self._block_fr = self._next_block = self._staged = self._foreseen = None
+        self._block_fr = self._next_block = self._staged = self._foreseen = None
         self._present, self._pending = self.frame, None
         self._epoch += 1
         self._span = min(64, self.block)
@@ -498,9 +501,10 @@ class Runtime:
         if keep <= 0:
             self._block_fr = None
         elif keep < len(fr.x):
-            w, nodes = self._block_w
-            self._block_fr = Frames(fr.x[:keep], fr.activations[:keep], fr.gains[:keep])
-            self._block_c, self._block_w = self._block_c[:keep], (w[:keep], nodes[:keep])
+            self._block_fr = Frames(fr.x[:keep], fr.activations[:keep], None if fr.gains is None else fr.gains[:keep])
+            if self._block_w is not None:
+                w, nodes = self._block_w
+                self._block_c, self._block_w = self._block_c[:keep], (w[:keep], nodes[:keep])
         self._next_block = self._staged = self._foreseen = None
         self._pending = None  # it may come first
         self._span = min(64, self.block)
@@ -517,8 +521,10 @@ class Runtime:
                 self._ahead(self.frame)
                 if self._staged is not None:  # the next block, under way in stages: all of it
                     self._next_block, self._staged = self._staged[1].result(), None
-        elif self._block_x is None:
-            self._block_start, self._block_x = self.frame, self.compute(self.frame, self.frame + self._refill()).x
+        else:
+            self._ahead(self.frame)
+            if self._staged is not None:
+                self._next_block, self._staged = self._staged[1].result(), None
 
     def _resolve(self, cmd: C.Command, t: float) -> list[Event]:
         plan = self.plan

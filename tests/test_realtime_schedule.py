@@ -77,21 +77,54 @@ def test_no_step_evaluates_at_once_or_does_two_pieces_of_work(pet):
     assert seen["spread"] > 300 and seen["plans"] > 10 and seen["switches"] >= 30, seen
 
 
-def test_a_live_command_acts_lead_frames_later_and_equals_one_given_for_then(pet):
-    """command() at 1 kHz = command_at() for the time lead_frames after the last frame."""
-    a = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
-    b = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+UNFILTERED = """
+robot r {
+    dof NECK absolute rest 0.6
+    dof HEADYAW absolute rest 0.5
+}
+noise N1 seed 1
+action CALMLY { (NECK, 0.55, 0.75, N1) }
+action BOB tempo 2 { (NECK, 0.4, 0.8, rsin), (HEADYAW, gaze.x - 0.1, gaze.x + 0.1, N1) }
+behaviour CALM group mood { [CALMLY, 1.0] }
+behaviour HAPPY group mood rise 0.4 s { [BOB, 1.0] }
+"""
+
+
+def _unfiltered():
+    from animotion.compiler import compile_source
+
+    result = compile_source(UNFILTERED, "<unfiltered>")
+    assert result.plan is not None and not result.plan.filter_names, [d.message for d in result.diagnostics]
+    return result.plan
+
+
+@pytest.mark.parametrize("filt", ["NERVOUS", None])
+def test_a_live_command_acts_lead_frames_later_and_equals_one_given_for_then(pet, filt):
+    """command() at 1 kHz = command_at() for the time lead_frames after the last frame, with
+    a filter (the bands on the grid) and in a program without one (no filter stream)."""
+    plan = pet if filt else _unfiltered()
+    make = lambda: Runtime(plan, rate=1000.0, behaviour="CALM", filter=filt)  # noqa: E731
+    a, b = make(), make()
+    assert a.lead_frames == 8
     ya, yb = [], []
     for i in range(1500):
         if i == 700:
             a.command(C.Select("HAPPY"))
             b.command_at(C.Select("HAPPY"), (699 + b.lead_frames) / 1000.0)
+        if i == 900:
+            a.command(C.Look(0.2, 0.5))
+            b.command_at(C.Look(0.2, 0.5), (899 + b.lead_frames) / 1000.0)
         ya.append(a.step())
         yb.append(b.step())
     ya, yb = np.array(ya), np.array(yb)
     np.testing.assert_array_equal(ya, yb)
+    # stepwise equals batch (the batch has no lead: its events carry their times)
+    rt = make()
+    rt.command_at(C.Select("HAPPY"), (699 + rt.lead_frames) / 1000.0)
+    rt.command_at(C.Look(0.2, 0.5), (899 + rt.lead_frames) / 1000.0)
+    np.testing.assert_allclose(rt.render_frames(1500).values, ya, atol=1e-9, rtol=0)
     # and nothing moved before then: the frames up to the command's time are the unchanged run's
-    c = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+    c = make()
     yc = np.array([c.step() for _ in range(1500)])
     first = 699 + a.lead_frames  # the first frame that sees it (at its own time: no change yet)
     np.testing.assert_array_equal(ya[:first], yc[:first])
