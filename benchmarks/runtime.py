@@ -26,6 +26,7 @@ from naive import NaiveRuntime  # noqa: E402
 from animotion.compiler import build, compile_source  # noqa: E402
 from animotion.runtime import commands as C  # noqa: E402
 from animotion.runtime.engine import Runtime  # noqa: E402
+from animotion.runtime.realtime import freeze_heap  # noqa: E402
 
 FUNCS = ["N1", "N2", "N3", "rsin", "rcos", "rsin(t / 3)", "0.8 * rsin(t / 3) + 0.2 * N1", "N2(t * 0.5)"]
 
@@ -134,6 +135,7 @@ def report_worst(plan, rate: float, budget_ms: float, goal_ms: float | None = No
     rt = Runtime(plan, rate=rate, behaviour="CALM", filter="NERVOUS")
     tm(rt.prime)
     prime = tm.wall
+    freeze_heap()  # as run, puppet and preview do after prime: no full collection in a live frame
     tm(rt.step)
     first, first_cpu = tm.wall, tm.cpu
     for _ in range(int(rate)):
@@ -174,6 +176,7 @@ def report_puppeteer(plan, seconds: float, rate: float = 1000.0, budget_ms: floa
     moods = ["HAPPY", "CALM", "NERVOUS", "SURPRISED", "SLEEPY", "AFRAID", "CUTE", "ANGRY"]
     rt = Runtime(plan, rate=rate, behaviour="CALM", filter="NERVOUS")
     rt.prime()
+    freeze_heap()
     n, every = int(seconds * rate), int(0.1 * rate)
     wall, cpu = np.empty(n), np.empty(n)
     clock, cclock = time.perf_counter_ns, time.thread_time_ns

@@ -344,11 +344,13 @@ class Runtime:
             else:
                 y = self._stream.next()
         else:
-            t0 = time.perf_counter()
-            computed = self._computed
-            y = self._ahead(n).x[n - self._block_start]  # a row of a block never read again: the caller's
-            if self.lead_frames and self._computed == computed:  # the next block, in stages, in quiet frames
-                self._compute_ahead(n, t0)
+            fr, i = self._block_fr, n - self._block_start
+            if fr is None or not 0 <= i < len(fr.x):  # (inline: this is all an unfiltered step does)
+                fr = self._ahead(n)
+                i = n - self._block_start
+            elif self.lead_frames:  # a quiet frame: the next block, in stages
+                self._compute_ahead(n, time.perf_counter())
+            y = fr.x[i]  # a row of a block never read again: the caller's
         self.time = n / self.rate
         self.frame = n + 1
         if n % 4096 == 4095:  # keep a long puppet session's command history bounded
