@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import unicodedata
 
-from lark import Token
-from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
-
 from animotion.diagnostics import Diagnostic, Span, error
+from animotion.grammar.lark_standalone import Token, UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
 STATEMENT_KEYWORDS = ("import", "robot", "input", "noise", "function", "action", "behaviour", "inhibit", "need", "filter", "scene")
 RENAMED_STATEMENTS = {"drive": "need"}  # old spelling: new one (a located error says so: E110)

@@ -3,12 +3,9 @@ from __future__ import annotations
 
 from functools import cache
 
-import lark
-from lark import Lark
-from lark.exceptions import UnexpectedInput
-
 from animotion.diagnostics import Diagnostic, Span, error
 from animotion.grammar import tables
+from animotion.grammar.lark_standalone import Lark, UnexpectedInput
 
 from . import ast
 from .messages import Vocabulary, syntax_diagnostic
@@ -19,20 +16,19 @@ from .transform import Built, TooDeep, building
 
 @cache
 def grammar() -> Lark:
-    """The LALR parser, once per process: loaded from the committed tables when they
-    match the packaged grammar and this Lark, else built from the grammar (slow).
+    """The LALR parser, once per process: the committed tables, loaded by the committed
+    standalone runtime (no `lark` import) when they match the packaged grammar and were
+    written by the same Lark; else built from the grammar by the lark package (slow).
     Its trees are `transform.Built`: the AST is made during the parse."""
-    from animotion.grammar import act_tables
+    from animotion.grammar import act_tables, lark_standalone
 
     text = tables.grammar_text()
-    if act_tables.GRAMMAR == text and act_tables.LARK_VERSION == lark.__version__:
-        # the loader Lark's standalone parsers call; used only with the Lark that wrote the tables
+    if act_tables.GRAMMAR == text and act_tables.LARK_VERSION == lark_standalone.__version__:
+        # the loader Lark's standalone parsers call (Lark_StandAlone), with our tree class
         return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO, tree_class=Built)
-    from lark.grammar import Rule
-    from lark.lexer import TerminalDef
-
-    # a tree class is fixed when a parser is made: reload the fresh build with ours
-    data, memo = tables.build_strict(text).memo_serialize([TerminalDef, Rule])
+    # a fresh strict build, serialized and loaded the same way: the same classes of tokens,
+    # trees and errors whichever path made the parser
+    data, memo = tables.serialized(text)
     return Lark._load_from_dict(data, memo, tree_class=Built)
 
 

@@ -16,9 +16,8 @@ from __future__ import annotations
 import re
 import threading
 
-from lark import Token, Tree
-
 from animotion.diagnostics import Span
+from animotion.grammar.lark_standalone import Token, Tree
 
 from . import ast
 

@@ -55,19 +55,24 @@ def test_runtime_loads_a_plan_without_lark(saved):
     assert proc.stdout.strip() == "True"
 
 
-def test_the_front_end_needs_lark():
+def test_the_front_end_parses_and_compiles_without_the_lark_package():
+    # the committed tables are loaded by the committed standalone runtime (grammar/lark_standalone.py):
+    # only building the grammar (a test, `python -m animotion.grammar.tables`) needs lark itself
     proc = run_blocked(
         """
-        try:
-            import animotion.dsl
-        except ImportError as e:
-            print("blocked:", e)
-        else:
-            print("imported")
+        from animotion.compiler import compile_source
+        from animotion.dsl import parse
+        module, diags = parse("robot r { dof A absolute }")
+        assert diags == [] and module.body, diags
+        _, diags = parse("robot r { dof A absolute ")
+        assert [d.code for d in diags] == ["E103"] and "expected `}`" in diags[0].message, diags  # a syntax error, located
+        plan = compile_source("robot r { dof A absolute }\\naction M { (A, 0.2, 0.8, rsin) }\\nbehaviour B { [M, 1] }", "x.act").plan
+        assert plan is not None and plan.n_actions == 1
+        print(sorted(m for m in sys.modules if m == "lark" or m.startswith(("lark.", "interegular"))))
         """
     )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == "blocked: lark is blocked in this test"
+    assert proc.stdout.strip() == "[]"
 
 
 def test_runtime_renders_and_motor_layer_imports_without_lark(saved):

@@ -1,4 +1,5 @@
-"""The committed parser tables are what a strict build of act.lark gives, and they are what runs."""
+"""The committed parser tables are what a strict build of act.lark gives, and they are what runs,
+loaded by the committed standalone runtime that Lark's own generator writes."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,7 +8,7 @@ import lark
 import pytest
 
 from animotion.dsl import parser
-from animotion.grammar import act_tables, tables
+from animotion.grammar import act_tables, lark_standalone, tables
 
 LIBRARY = Path(__file__).resolve().parent.parent / "library"
 
@@ -25,6 +26,20 @@ def test_regenerating_the_tables_gives_the_committed_file():
     # this is also where the strict build (interegular's collision check) runs
     committed = tables.tables_path().read_text(encoding="utf-8")
     assert tables.render() == committed, "grammar/act_tables.py is stale: run `python -m animotion.grammar.tables`"
+
+
+def test_regenerating_the_standalone_runtime_gives_the_committed_file():
+    committed = tables.generated_path("lark_standalone.py").read_text(encoding="utf-8")
+    assert tables.render_runtime() == committed, "grammar/lark_standalone.py is stale: run `python -m animotion.grammar.tables`"
+    assert lark_standalone.__version__ == act_tables.LARK_VERSION == lark.__version__
+
+
+def test_the_parser_is_the_standalone_runtime_not_the_lark_package(fresh_grammar):
+    g = parser.grammar()
+    assert isinstance(g, lark_standalone.Lark) and not isinstance(g, lark.Lark)
+    # its errors are the runtime's classes, which the syntax messages catch
+    with pytest.raises(lark_standalone.UnexpectedInput):
+        g.parse("robot {")
 
 
 def test_the_canonical_numbering_does_not_depend_on_the_build():
@@ -64,8 +79,8 @@ def test_stale_tables_fall_back_to_the_grammar(fresh_grammar, monkeypatch):
 @pytest.mark.parametrize("name", ["pet.act", "lamp.act"])
 def test_loaded_and_built_parsers_give_the_same_trees(name):
     text = (LIBRARY / name).read_text(encoding="utf-8")
-    loaded = lark.Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
-    built = tables.build_strict()
+    loaded = lark_standalone.Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
+    built = tables.build_strict()  # the lark package's own parser
     assert loaded.parse(text) == built.parse(text)
     # and the same terminals, which the syntax messages name
     def terms(g):

@@ -78,15 +78,16 @@ def test_lint_loads_no_plotting_and_no_serial(tmp_path):
         assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
 
 
-def test_a_strict_build_after_a_lean_parse_still_checks_collisions():
-    # the parser keeps interegular out of a process's lark; a strict build in the same
-    # process puts it back, so two terminals that can match the same text are still caught
+def test_a_strict_build_after_a_parse_still_checks_collisions():
+    # parsing imports neither lark nor interegular (the standalone runtime loads the tables); a
+    # strict build in the same process imports both, so two terminals that can match the same
+    # text are still caught
     code = textwrap.dedent(
         """
         import sys
         from animotion.dsl import parse
-        assert "interegular" not in sys.modules
         parse("robot r { dof A }")
+        assert "interegular" not in sys.modules and "lark" not in sys.modules
         from animotion.grammar import tables
         try:
             tables.build_strict('start: A | B\\nA: /a+/\\nB: /a+b?/\\n')
