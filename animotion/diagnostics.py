@@ -8,7 +8,6 @@ Columns and lines are 1-based, as in gcc and ruff. ``end_col`` is exclusive.
 """
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -136,6 +135,8 @@ def format_text(diags: Iterable[Diagnostic], sources: Mapping[str, str] | None =
 
 
 def format_json(diags: Iterable[Diagnostic]) -> str:
+    import json  # here: every start (`animotion --help` too) imports this module, few print JSON
+
     items = []
     for d in sorted(diags, key=Diagnostic.sort_key):
         item = d.as_json()

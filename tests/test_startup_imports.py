@@ -55,8 +55,11 @@ def test_help_loads_neither_numpy_nor_the_compiler(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "Commands:" in proc.stdout and "demo" in proc.stdout and "run" in proc.stdout
     for heavy in ("numpy", "scipy", "matplotlib", "lark", "serial", "animotion.compiler", "animotion.dsl",
-                  "animotion.runtime"):
+                  "animotion.runtime", "animotion.grammar"):
         assert family(mods, heavy) == [], f"`animotion --help` imported {heavy}"
+    # it imports every command's module for its summary: what one command needs is imported where it runs
+    for needed_by_one in ("difflib", "signal", "logging"):  # fmt --check, preview, the parser
+        assert needed_by_one not in mods, f"`animotion --help` imported {needed_by_one}"
 
 
 def test_running_a_plan_loads_no_parser_no_scipy_no_matplotlib(tmp_path, plan_file):
@@ -74,7 +77,10 @@ def test_lint_loads_no_plotting_and_no_serial(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "animotion.grammar.act_tables" in mods  # the committed tables, not a grammar build
     # interegular is the grammar build's collision check: loading the committed tables needs none
-    for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor", "interegular", "tomllib"):
+    # the tables load through the committed standalone runtime: no lark package at all; interegular
+    # is the grammar build's collision check, which loading the tables never runs
+    assert "animotion.grammar.lark_standalone" in mods
+    for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor", "lark", "interegular", "tomllib"):
         assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
 
 

@@ -8,9 +8,9 @@ Ctrl-C stops it early, still writes the plot of what was shown, and exits 130.
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
-from pathlib import Path
 
 import click
 
@@ -40,7 +40,7 @@ def command(path: str, scene: str, speed: float, no_realtime: bool, duration: fl
     from animotion.runtime.engine import Runtime, frame_count
     from animotion.terminal_view import LiveView, ProgressLog, format_frame, in_play
 
-    if output != "-" and Path(output).suffix.lower() not in FORMATS:
+    if output != "-" and os.path.splitext(output)[1].lower() not in FORMATS:
         raise click.UsageError(f"-o {output}: the plot's format comes from its extension: {', '.join(FORMATS)}")
     from animotion.cli.outputs import guard_output
 

@@ -1,7 +1,6 @@
 """`animotion fmt [--check] PATH...`: the one canonical layout for .act files."""
 from __future__ import annotations
 
-import difflib
 import os
 
 import click
@@ -55,6 +54,8 @@ def command(paths: tuple[str, ...], check: bool) -> None:
             continue
         changed = True
         if check:
+            import difflib
+
             diff = difflib.unified_diff(text.splitlines(True), formatted.splitlines(True), f"{path} (now)", f"{path} (formatted)")
             click.echo("".join(diff), nl=False)
             continue

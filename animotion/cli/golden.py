@@ -1,13 +1,13 @@
 """`animotion test [PATH...] [--update]`: run golden cases (see `animotion.golden`)."""
 from __future__ import annotations
 
-from pathlib import Path
+import os
 
 import click
 
 from .common import EXIT_FINDINGS, EXIT_OK, EXIT_USAGE, exit_with
 
-DEFAULT_ROOT = Path("tests") / "golden"
+DEFAULT_ROOT = os.path.join("tests", "golden")
 
 
 @click.command("test")

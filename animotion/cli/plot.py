@@ -1,7 +1,7 @@
 """`animotion plot`: a picture of a behaviour or scene — every DOF, the weights, the events."""
 from __future__ import annotations
 
-from pathlib import Path
+import os
 
 import click
 
@@ -22,7 +22,7 @@ def command(path: str, behaviour: str | None, scene: str | None, duration: float
     """Plot PATH's behaviour or scene: one panel per DOF with its limits, behaviour weights, scene events."""
     from animotion.plotting import FORMATS, PlotData, plot
 
-    if Path(output).suffix.lower() not in FORMATS:
+    if os.path.splitext(output)[1].lower() not in FORMATS:
         raise click.UsageError(f"-o {output}: the picture's format comes from its extension: {', '.join(FORMATS)}")
     try:  # fail before rendering when matplotlib is missing
         import matplotlib  # noqa: F401
@@ -38,6 +38,6 @@ def command(path: str, behaviour: str | None, scene: str | None, duration: float
     guard_output(output, sources)
     r = render(plan, scene=scene, behaviour=behaviour, duration=duration, rate=rate, seed=seed, filter=filter_name)
     what = f"scene {scene}" if scene else f"behaviour {behaviour}"
-    title = f"{Path(path).name} — {what}" + (f", filter {filter_name}" if filter_name else "") + (f", seed {seed}" if seed else "")
+    title = f"{os.path.basename(path)} — {what}" + (f", filter {filter_name}" if filter_name else "") + (f", seed {seed}" if seed else "")
     written = plot(PlotData.from_render(plan, r, title), output)
     click.echo(f"wrote {written}")

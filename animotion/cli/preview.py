@@ -7,7 +7,6 @@ over HTTP (see docs/preview.md). Runs until Ctrl-C (exit 130).
 """
 from __future__ import annotations
 
-import signal
 import threading
 
 import click
@@ -78,6 +77,8 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
                                record=record)
     except OSError as e:
         raise AnimotionError(f"cannot listen on {host}:{port}: {e.strerror or e}") from None
+
+    import signal  # here, not at the top: `animotion --help` imports this module for its summary
 
     # SIGTERM ends the preview like Ctrl-C does (a CI job or `kill` stops it cleanly)
     def terminate(signum, frame):

@@ -12,7 +12,6 @@ import re
 import sys
 import threading
 import time
-from pathlib import Path
 
 import click
 
@@ -61,7 +60,7 @@ def command(path: str, scene: str | None, show_name: str | None, duration: float
     from animotion.show.conductor import Conductor
     from animotion.show.dds import show_topic
 
-    name = show_name or _default_name(Path(path).stem)
+    name = show_name or _default_name(os.path.splitext(os.path.basename(path))[0])
     cond = Conductor(plan, name, scene=scene, lead=lead, start_lead=start_lead,
                      warn=lambda m: click.echo(m, err=True))
     click.echo(f"conducting show {name}" + (f", scene {scene}" if scene else "") + f" ({cond.seq} scene commands);"
@@ -92,7 +91,7 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     robot = check_name(robot or _default_name(plan.robot or "robot"), "robot name")
     check_name(show, "show name")
     trace_dir = os.environ.get(TRACE_ENV)
-    trace = str(Path(trace_dir) / f"{robot}.csv") if trace_dir else None
+    trace = os.path.join(trace_dir, f"{robot}.csv") if trace_dir else None
     # The motor process before the DDS participant. On Linux it is forked (no interpreter to start: ~40 ms,
     # not the ~0.5 s a spawned one takes) from this thread while the process has no other; elsewhere it is
     # spawned in parallel with DDS starting. Once up, it is fed the rest pose until the robot's loop takes
