@@ -5,12 +5,23 @@
 Each figure is printed beside its goal, with a ratio against a baseline
 measured in the same run:
 
-- whole processes (median of several runs; `--quick` fewer): `animotion --help`
-  (goal 150 ms), `animotion lint library/pet.act` (250 ms) and compiling the
-  generated 1000-action program (1 s), each against `python -c "import numpy"`
-  (the goal behind them: within 100 ms of it);
-- the parser ready in a process: loading the committed tables, against the
-  strict grammar build every process used to pay;
+- whole processes (median of several runs, at least 5; `--quick` 2), run the
+  way a user runs them: the `animotion` console script of this interpreter
+  (and, for the start-ups, `python -m animotion` beside it). Baseline:
+  `python -c "import numpy"`, and the goal behind the start-ups: within
+  100 ms of it (their cpu goal). The cases: `animotion --help` (goal 150 ms),
+  `animotion lint library/pet.act` (250 ms), the start of `animotion run
+  robot.plan` (what it imports and the plan loaded; no motor process) and
+  compiling the generated 1000-action program (1 s);
+- those run with the package's .pyc, as an installed package has them: the
+  package's folders are byte-compiled first (`compileall`) and the processes
+  run without PYTHONDONTWRITEBYTECODE; one more row gives the lint with
+  PYTHONDONTWRITEBYTECODE set and no .pyc of the package (as after an edit in a
+  session that sets it; measured first, its .pyc removed);
+  the header says whether the install is editable (setuptools' finder runs at
+  every start) or not (what users get);
+- the parser ready in a process: the committed tables loaded by the committed
+  standalone runtime, against the strict grammar build every process used to pay;
 - lint + compile of the 1000-action program in-process, against Lark's Earley
   parser on the same text;
 - diagnostics in linear time: a program with n unused functions (n warnings)
@@ -27,6 +38,7 @@ import argparse
 import os
 import random
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -79,56 +91,132 @@ def row(label: str, value: float, goal: float | None, base: float | None, base_l
     print(f"  {label:<44} {shown}   {g:<28} {r}")
 
 
-def taking_turns(a: list[str], b: list[str], runs: int, cwd_a: Path, cwd_b: Path) -> tuple[tuple[float, float], ...]:
+def taking_turns(a: list[str], b: list[str], runs: int, cwd_a: Path, cwd_b: Path,
+                 env: dict[str, str] | None = None) -> tuple[tuple[float, float], ...]:
     """Median (wall, cpu) of `a` and of `b`, run alternately so both see the same machine load."""
-    whole_process(a, 1, warmup=0, cwd=cwd_a), whole_process(b, 1, warmup=0, cwd=cwd_b)  # warm-ups (and .pyc)
+    whole_process(a, 1, warmup=0, cwd=cwd_a, env=env), whole_process(b, 1, warmup=0, cwd=cwd_b, env=env)  # warm-ups
     got: tuple[list, list] = ([], [])
     for _ in range(runs):
-        got[0].append(whole_process(a, 1, warmup=0, cwd=cwd_a))
-        got[1].append(whole_process(b, 1, warmup=0, cwd=cwd_b))
+        got[0].append(whole_process(a, 1, warmup=0, cwd=cwd_a, env=env))
+        got[1].append(whole_process(b, 1, warmup=0, cwd=cwd_b, env=env))
     return tuple((statistics.median(w for w, _ in g), statistics.median(c for _, c in g)) for g in got)
+
+
+def entry_point(py: str) -> tuple[list[str], str]:
+    """How a user starts animotion with interpreter `py`: its environment's console script
+    (the `animotion` the install made), else `py -m animotion`."""
+    script = Path(py).with_name("animotion")
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)], "animotion (console script)"
+    return [py, "-m", "animotion"], "python -m animotion (no console script found)"
+
+
+def package_folders() -> list[Path]:
+    """The folders the animotion packages are imported from (in the source tree when editable)."""
+    import importlib.util
+
+    found = []
+    for name in ("animotion", "animotion.dsl", "animotion.compiler", "animotion.runtime", "animotion.grammar",
+                 "animotion.library", "animotion.codegen"):
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.submodule_search_locations:
+            found += [Path(p) for p in spec.submodule_search_locations]
+    return found
+
+
+def with_pyc() -> dict[str, str]:
+    """The environment of a start with .pyc, as an installed package has: the package byte-compiled
+    now (its __pycache__ folders are ignored by git), PYTHONDONTWRITEBYTECODE unset."""
+    import compileall
+
+    for folder in package_folders():
+        compileall.compile_dir(str(folder), quiet=1)
+    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def without_pyc() -> dict[str, str]:
+    """A start after an edit, as this session's environment runs it: no .pyc of the package (this
+    interpreter's are removed; `with_pyc` writes them again), none written (PYTHONDONTWRITEBYTECODE)."""
+    import importlib.util
+
+    for folder in package_folders():
+        for source in folder.glob("*.py"):
+            Path(importlib.util.cache_from_source(str(source))).unlink(missing_ok=True)
+    return {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+
+
+RUN_START = """\
+import sys
+from animotion.cli.common import load_program
+from animotion.cli.run import command
+from animotion.runtime.engine import Runtime
+from animotion.runtime.motor.process import MotorProcess
+plan, _ = load_program(sys.argv[1])
+Runtime(plan, rate=30.0, behaviour=plan.behaviour_names[0], idle=True)
+"""
 
 
 def report_startup(runs: int, tmp: Path, vs: Path | None = None, vs_python: str = "python3") -> None:
     py = sys.executable
-    bench = tmp / "bench.act"
+    bench, plan = tmp / "bench.act", tmp / "robot.plan"
     bench.write_text(generate())
-    numpy, numpy_cpu = whole_process([py, "-c", "import numpy"], runs, cwd=ROOT)
+    user, how = entry_point(py)
+    pet = str(ROOT / "library" / "pet.act")
+    after_edit = whole_process([*user, "lint", pet], runs, cwd=tmp, env=without_pyc()) if vs is None else None
+    env = with_pyc()
+    editable = any(ROOT in f.parents or f == ROOT for f in package_folders())
+    proc = subprocess.run([*user, "compile", pet, "-o", str(plan)], cwd=tmp, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"could not compile library/pet.act: {proc.stderr.strip()[-300:]}")
+
+    def timed(argv: list[str], environ: dict[str, str] = env) -> tuple[float, float]:
+        # run from an empty folder: `python -m` / `-c` put the working directory first on sys.path, and
+        # the checkout's own animotion/ folder there would hide a non-editable install
+        return whole_process(argv, runs, cwd=tmp, env=environ)
+
+    numpy, numpy_cpu = timed([py, "-c", "import numpy"])
     print(f"whole processes, median of {runs} wall times (baseline: `python -c \"import numpy\"` = {numpy * 1e3:.0f} ms,"
-          f" cpu {numpy_cpu * 1e3:.0f} ms)")
-    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
-        print("  note: PYTHONDONTWRITEBYTECODE is set, so this checkout's modules are compiled anew in every"
-              " process (an installed package has its .pyc)")
-    if vs is not None:
-        print(f"  before -> after: {vs} (run by {vs_python}) -> this checkout, taking turns")
-    # (label, arguments, wall goal, cpu goal); a start-up's cpu goal: numpy's own + 100 ms
-    cases = [("animotion --help", ["--help"], 0.150, numpy_cpu + 0.100),
-             ("animotion lint library/pet.act", ["lint", "library/pet.act"], 0.250, numpy_cpu + 0.100),
-             (f"animotion compile ({N_ACTIONS} actions)", ["compile", str(bench), "-o", str(tmp / "bench.plan")], 1.0, 1.0)]
-    for label, args, goal, cpu_goal in cases:
+          f" cpu {numpy_cpu * 1e3:.0f} ms); interpreter {py}")
+    print(f"  run as: {how}; with .pyc (compileall, PYTHONDONTWRITEBYTECODE unset) unless a row says not;"
+          f" install: {'editable (its finder is imported at every start)' if editable else 'not editable'}")
+    start_cpu = numpy_cpu + 0.100  # a start-up's cpu goal: numpy's own + 100 ms
+    # (label, arguments after the entry point or a whole argv, wall goal, cpu goal, also as python -m)
+    cases = [("animotion --help", ["--help"], 0.150, start_cpu, True),
+             ("animotion lint library/pet.act", ["lint", pet], 0.250, start_cpu, True),
+             ("run robot.plan: its start (imports, plan)", [py, "-c", RUN_START, str(plan)], numpy + 0.100, start_cpu, False),
+             (f"animotion compile ({N_ACTIONS} actions)", ["compile", str(bench), "-o", str(tmp / "bench.plan")], 1.0, 1.0,
+              False)]
+    for label, args, goal, cpu_goal, also_m in cases:
+        argv = args if args[0] == py else [*user, *args]
         if vs is None:
-            wall, cpu = whole_process([py, "-m", "animotion", *args], runs, cwd=ROOT)
+            wall, cpu = timed(argv)
             row(label, wall, goal, numpy, "import numpy")
             row("  its cpu time", cpu, cpu_goal, numpy_cpu, "numpy's cpu")
+            if also_m and user[0] != py:
+                wall, cpu = timed([py, "-m", "animotion", *args])
+                row("  the same as python -m animotion", wall, goal, numpy, "import numpy")
             continue
-        (wall, cpu), (wall0, cpu0) = taking_turns([py, "-m", "animotion", *args], [vs_python, "-m", "animotion", *args],
-                                                  runs, ROOT, vs)
+        theirs = [vs_python, *argv[1:]] if args[0] == py else [vs_python, "-m", "animotion", *args]
+        (wall, cpu), (wall0, cpu0) = taking_turns(argv, theirs, runs, tmp, vs, env)
         row(label, wall, goal, numpy, "import numpy", before=wall0)
         row("  its cpu time", cpu, cpu_goal, numpy_cpu, "numpy's cpu", before=cpu0)
+    if after_edit is not None:
+        wall, cpu = after_edit
+        row("lint without .pyc (PYTHONDONTWRITEBYTECODE)", wall, None, numpy, "import numpy")
+        row("  its cpu time", cpu, None, numpy_cpu, "numpy's cpu")
 
 
 def report_parser() -> None:
-    from lark import Lark
-
-    from animotion.grammar import act_tables, tables
+    from animotion.grammar import act_tables, lark_standalone, tables
 
     t0 = time.perf_counter()
-    Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
+    lark_standalone.Lark._load_from_dict(act_tables.DATA, act_tables.MEMO)
     load = time.perf_counter() - t0
     t0 = time.perf_counter()
     tables.build_strict()
     build = time.perf_counter() - t0
     print("parser ready, in-process (baseline: the strict grammar build each process used to run)")
+    print("  (the start-ups above no longer import the lark package: the standalone runtime loads the tables)")
     row("load the committed tables", load, None, build, "strict build")
     row("strict build (interegular collision check)", build, None, None, "")
 
