@@ -125,3 +125,20 @@ def test_lint_asks_for_one_blas_thread_unless_the_user_chose(tmp_path, given, ex
                           text=True, timeout=120, env=env, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith(f"BLAS {expected}")
+
+
+def test_a_lint_process_runs_the_cyclic_collector_less_often(tmp_path):
+    # its objects live to its end and are acyclic: the collector's walks over them were ~8% of a compile
+    code = textwrap.dedent(
+        """
+        import atexit, gc, sys
+        atexit.register(lambda: print("GC", gc.get_threshold()[0]))
+        sys.argv = ["animotion", "lint", sys.argv[1]]
+        from animotion.cli import main
+        main()
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(ROOT / "library" / "pet.act")], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().endswith("GC 10000")

@@ -5,7 +5,7 @@ import click
 
 from animotion.diagnostics import AnimotionError, format_text
 
-from .common import one_blas_thread
+from .common import front_end_process
 
 
 @click.command("compile")
@@ -14,7 +14,7 @@ from .common import one_blas_thread
 @click.option("--dump", is_flag=True, help="Print the plan readably (Plan.dump()) to stdout.")
 def command(path: str, output: str | None, dump: bool) -> None:
     """Compile an .act file to a plan file the runtime loads without the parser."""
-    one_blas_thread()
+    front_end_process()
     from animotion.compiler import build
 
     if output is None and not dump:

@@ -5,7 +5,7 @@ import click
 
 from animotion.diagnostics import format_json, format_text
 
-from .common import EXIT_FINDINGS, exit_with, one_blas_thread
+from .common import EXIT_FINDINGS, exit_with, front_end_process
 
 
 @click.command("lint")
@@ -16,7 +16,7 @@ from .common import EXIT_FINDINGS, exit_with, one_blas_thread
 @click.option("--rig", "rig", metavar="RIG.toml", help="Also check against this rig: its file, and motion faster than its max_speed (W410).")
 def command(paths: tuple[str, ...], fmt: str, strict: bool, rig: str | None) -> None:
     """Check .act files: syntax, names, values and lint rules. Exit 1 on errors (on warnings too with --strict)."""
-    one_blas_thread()
+    front_end_process()
     from animotion.compiler import lint_paths
 
     diags, sources = lint_paths(paths, rig)
