@@ -22,8 +22,6 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
-import secrets
-import signal
 import stat
 from pathlib import Path
 from typing import IO, Iterator
@@ -159,6 +157,8 @@ def _sigterm_unwinds() -> Iterator[None]:
     """While a temporary exists, SIGTERM (`kill`, a CI job's timeout) unwinds like Ctrl-C,
     so the temporary is removed rather than left behind by a killed process. Only the
     default action is replaced: a handler someone installed, or SIG_IGN, stays."""
+    import signal  # here: every start that may write imports this module, few write
+
     ours = False
     with contextlib.suppress(ValueError):  # not the main thread: signals are the main thread's
         if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
@@ -180,7 +180,8 @@ def _create_temporary(out: Path) -> tuple[int, str]:
     folder = out.parent
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOFOLLOW", 0)
     for _ in range(100):
-        tmp = str(folder / f".{out.name[:_NAME_KEEP]}.{secrets.token_hex(4)}{out.suffix or '.tmp'}")
+        # os.urandom(4).hex() is secrets.token_hex(4), without importing secrets (~9 ms: hashlib, random)
+        tmp = str(folder / f".{out.name[:_NAME_KEEP]}.{os.urandom(4).hex()}{out.suffix or '.tmp'}")
         try:
             return os.open(tmp, flags, 0o666), tmp
         except FileExistsError:

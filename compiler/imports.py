@@ -17,9 +17,9 @@ from animotion.dsl import ast, decode, parse
 
 
 def default_library_dir() -> Path:
-    from importlib import resources
+    from animotion.library import folder
 
-    return Path(str(resources.files("animotion.library")))
+    return folder()
 
 
 @dataclass

@@ -4,18 +4,23 @@
 """
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
+
+
+def folder() -> Path:
+    """The library's folder: its files are package data beside this module (the package is a
+    folder, installed or editable; importlib.resources would cost a lint ~5 ms of imports)."""
+    return Path(__file__).parent
 
 
 def path_of(name: str) -> Path | None:
     """The on-disk path of library file `name`, or None when there is none."""
-    candidate = resources.files(__name__).joinpath(name)
+    candidate = folder() / name
     if candidate.is_file():
-        return Path(str(candidate))
+        return candidate
     return None
 
 
 def names() -> list[str]:
     """Every `.act` file the library ships, sorted."""
-    return sorted(p.name for p in resources.files(__name__).iterdir() if p.name.endswith(".act"))
+    return sorted(p.name for p in folder().iterdir() if p.name.endswith(".act"))

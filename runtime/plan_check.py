@@ -14,7 +14,6 @@ import io
 import json
 import os
 import struct
-import zipfile
 import zlib
 from dataclasses import MISSING, fields
 from pathlib import Path
@@ -26,8 +25,6 @@ from animotion.diagnostics import PlanError
 from . import bounds
 from .ops import OP_INDEX, OPS
 
-_ARCHIVE_ERRORS = (OSError, EOFError, ValueError, KeyError, NotImplementedError, RuntimeError, struct.error,
-                   zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error)
 _KINDS_FOR = {"b": "b", "i": "iu", "f": "fiu"}  # the dtype kinds a field of each kind accepts
 
 
@@ -39,6 +36,10 @@ def read_archive(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
         raise PlanError(f"{path}: cannot read the plan ({e.strerror or e})") from None
     if size > bounds.MAX_PLAN_BYTES:
         raise PlanError(f"{path}: {size} bytes, larger than a plan may be ({bounds.MAX_PLAN_BYTES})")
+    import zipfile  # here, not at the top: the compiler imports this module (~6 ms: zipfile, shutil), reads no plan
+
+    archive_errors = (OSError, EOFError, ValueError, KeyError, NotImplementedError, RuntimeError, struct.error,
+                      zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error)
     arrays: dict[str, np.ndarray] = {}
     try:
         with zipfile.ZipFile(path) as zf:
@@ -58,7 +59,7 @@ def read_archive(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
                 arrays[info.filename[:-4]] = _npy(data, info.filename)
     except PlanError:
         raise
-    except _ARCHIVE_ERRORS as e:
+    except archive_errors as e:
         raise PlanError(f"{path}: not a readable animotion plan ({type(e).__name__}: {e})") from None
     raw = arrays.pop("__meta__", None)
     if raw is None or raw.dtype != np.uint8 or raw.ndim != 1:
