@@ -23,7 +23,6 @@ interegular) is needed only to build, here and in the tests.
 """
 from __future__ import annotations
 
-import pprint
 from pathlib import Path
 
 # the options the parser is built with; one place, used by the build and the fallback
@@ -49,6 +48,8 @@ def build_strict(text: str | None = None):
 
 def render(text: str | None = None) -> str:
     """The source of `act_tables.py` for the grammar `text` (default: the packaged one)."""
+    import pprint  # here: every parse imports this module, only a build writes tables
+
     import lark
 
     text = grammar_text() if text is None else text
