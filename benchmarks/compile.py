@@ -8,7 +8,8 @@ measured in the same run:
 - whole processes (median of several runs, at least 5; `--quick` 2), run the
   way a user runs them: the `animotion` console script of this interpreter
   (and, for the start-ups, `python -m animotion` beside it). Baseline:
-  `python -c "import numpy"`, and the goal behind the start-ups: within
+  `python -c "import numpy"`, run in turns with each case (the load of a shared
+  machine changes from case to case), and the goal behind the start-ups: within
   100 ms of it (their cpu goal). The cases: `animotion --help` (goal 150 ms),
   `animotion lint library/pet.act` (250 ms), the start of `animotion run
   robot.plan` (what it imports and the plan loaded; no motor process) and
@@ -174,32 +175,37 @@ def report_startup(runs: int, tmp: Path, vs: Path | None = None, vs_python: str 
         # the checkout's own animotion/ folder there would hide a non-editable install
         return whole_process(argv, runs, cwd=tmp, env=environ)
 
-    numpy, numpy_cpu = timed([py, "-c", "import numpy"])
+    numpy_argv = [py, "-c", "import numpy"]
+    numpy, numpy_cpu = timed(numpy_argv)
     print(f"whole processes, median of {runs} wall times (baseline: `python -c \"import numpy\"` = {numpy * 1e3:.0f} ms,"
           f" cpu {numpy_cpu * 1e3:.0f} ms); interpreter {py}")
     print(f"  run as: {how}; with .pyc (compileall, PYTHONDONTWRITEBYTECODE unset) unless a row says not;"
           f" install: {'editable (its finder is imported at every start)' if editable else 'not editable'}")
-    start_cpu = numpy_cpu + 0.100  # a start-up's cpu goal: numpy's own + 100 ms
-    # (label, arguments after the entry point or a whole argv, wall goal, cpu goal, also as python -m)
-    cases = [("animotion --help", ["--help"], 0.150, start_cpu, True),
-             ("animotion lint library/pet.act", ["lint", pet], 0.250, start_cpu, True),
-             ("run robot.plan: its start (imports, plan)", [py, "-c", RUN_START, str(plan)], numpy + 0.100, start_cpu, False),
+    if vs is None:
+        print("  each case takes turns with `import numpy`, run by run, and is compared with that numpy"
+              " (this machine's load changes from case to case)")
+    # (label, arguments after the entry point or a whole argv, wall goal (None: numpy's + 100 ms), cpu goal
+    # (None: numpy's cpu + 100 ms, the goal behind every start-up), also as python -m)
+    cases = [("animotion --help", ["--help"], 0.150, None, True),
+             ("animotion lint library/pet.act", ["lint", pet], 0.250, None, True),
+             ("run robot.plan: its start (imports, plan)", [py, "-c", RUN_START, str(plan)], None, None, False),
              (f"animotion compile ({N_ACTIONS} actions)", ["compile", str(bench), "-o", str(tmp / "bench.plan")], 1.0, 1.0,
               False)]
     for label, args, goal, cpu_goal, also_m in cases:
         argv = args if args[0] == py else [*user, *args]
         if vs is None:
-            wall, cpu = timed(argv)
-            row(label, wall, goal, numpy, "import numpy")
-            row("  its cpu time", cpu, cpu_goal, numpy_cpu, "numpy's cpu")
+            (wall, cpu), (base, base_cpu) = taking_turns(argv, numpy_argv, runs, tmp, tmp, env)
+            row(label, wall, base + 0.100 if goal is None else goal, base, "import numpy")
+            row("  its cpu time", cpu, base_cpu + 0.100 if cpu_goal is None else cpu_goal, base_cpu, "numpy's cpu")
             if also_m and user[0] != py:
-                wall, cpu = timed([py, "-m", "animotion", *args])
-                row("  the same as python -m animotion", wall, goal, numpy, "import numpy")
+                (wall, cpu), (base, _) = taking_turns([py, "-m", "animotion", *args], numpy_argv, runs, tmp, tmp, env)
+                row("  the same as python -m animotion", wall, goal, base, "import numpy")
             continue
         theirs = [vs_python, *argv[1:]] if args[0] == py else [vs_python, "-m", "animotion", *args]
         (wall, cpu), (wall0, cpu0) = taking_turns(argv, theirs, runs, tmp, vs, env)
-        row(label, wall, goal, numpy, "import numpy", before=wall0)
-        row("  its cpu time", cpu, cpu_goal, numpy_cpu, "numpy's cpu", before=cpu0)
+        row(label, wall, numpy + 0.100 if goal is None else goal, numpy, "import numpy", before=wall0)
+        row("  its cpu time", cpu, numpy_cpu + 0.100 if cpu_goal is None else cpu_goal, numpy_cpu, "numpy's cpu",
+            before=cpu0)
     if after_edit is not None:
         wall, cpu = after_edit
         row("lint without .pyc (PYTHONDONTWRITEBYTECODE)", wall, None, numpy, "import numpy")
