@@ -1,21 +1,28 @@
-"""The parser's tables, built once from `act.lark` and committed as `grammar/act_tables.py`.
+"""The parser, built once from `act.lark` and committed as two generated modules.
 
 Building the LALR parser costs ~0.4 s of CPU, most of it interegular's
 terminal-collision check (``strict=True``), which Lark runs on every build. So
 the strict build happens here, when the grammar changes, and the result —
-Lark's own serialized form, plain Python literals — is written as a module
-that every process imports in milliseconds. No pickle and no cache directory:
-nothing is loaded that this repository did not ship. The tables carry the
-grammar text they were built from and Lark's version (a string compare costs
-nothing, hashing would import OpenSSL); a mismatch means they are stale, and
-`parser.grammar()` then builds from the grammar instead (a test regenerates
-the file and compares, so a stale file does not reach a commit).
+Lark's own serialized form, plain Python literals — is written as
+`grammar/act_tables.py`, which every process imports in milliseconds. No pickle
+and no cache directory: nothing is loaded that this repository did not ship.
+The tables carry the grammar text they were built from and Lark's version (a
+string compare costs nothing, hashing would import OpenSSL); a mismatch means
+they are stale, and `parser.grammar()` then builds from the grammar instead (a
+test regenerates the files and compares, so a stale file does not reach a
+commit).
 
-    python -m animotion.grammar.tables          # rewrite grammar/act_tables.py
+The tables are loaded by `grammar/lark_standalone.py`: the LALR runtime of
+Lark's own standalone generator (`lark.tools.standalone`: its lexer, parser,
+trees and errors, with none of the grammar loader, Earley, CYK or cache code,
+and so none of their imports). Parsing therefore needs no `lark` package: a
+start that lints pays ~25 ms less than importing lark, and lark (with
+interegular) is needed only to build, here and in the tests.
+
+    python -m animotion.grammar.tables          # rewrite both generated modules
 """
 from __future__ import annotations
 
-import pprint
 from pathlib import Path
 
 # the options the parser is built with; one place, used by the build and the fallback
@@ -32,38 +39,8 @@ def grammar_text() -> str:
     return resources.files("animotion.grammar").joinpath("act.lark").read_text(encoding="utf-8")
 
 
-def import_lark_lean() -> None:
-    """Import lark without interegular, if nothing has imported lark yet.
-
-    lark imports interegular (~20 ms of a start) for the terminal-collision check of a
-    grammar build; loading the committed tables never runs that check, so a process that
-    only parses need not pay for it.  `build_strict` puts interegular back."""
-    import sys
-
-    if "lark" in sys.modules or "interegular" in sys.modules:
-        return
-    sys.modules["interegular"] = None  # type: ignore[assignment]  # `import interegular` fails
-    try:
-        import lark.lexer  # noqa: F401
-    finally:
-        del sys.modules["interegular"]
-
-
-def _strict_lexer() -> None:
-    """Give lark's lexer interegular again if `import_lark_lean` kept it out (strict builds need it)."""
-    import lark.lexer
-
-    if not lark.lexer.has_interegular:
-        try:
-            import interegular
-        except ImportError:
-            return  # strict mode then says interegular is missing, as Lark always does
-        lark.lexer.interegular, lark.lexer.has_interegular = interegular, True
-
-
 def build_strict(text: str | None = None):
     """The parser built from the grammar text, with Lark's strict checks (slow)."""
-    _strict_lexer()
     from lark import Lark
 
     return Lark(grammar_text() if text is None else text, **OPTIONS)
@@ -71,12 +48,12 @@ def build_strict(text: str | None = None):
 
 def render(text: str | None = None) -> str:
     """The source of `act_tables.py` for the grammar `text` (default: the packaged one)."""
+    import pprint  # here: every parse imports this module, only a build writes tables
+
     import lark
-    from lark.grammar import Rule
-    from lark.lexer import TerminalDef
 
     text = grammar_text() if text is None else text
-    data, memo = build_strict(text).memo_serialize([TerminalDef, Rule])
+    data, memo = serialized(text)
     # the options that only describe how this build was invoked are not the parser's
     data["options"] = {k: v for k, v in data["options"].items() if k not in ("import_paths", "source_path")}
     data["parser"]["parser"] = canonical_table(data["parser"]["parser"])
@@ -128,16 +105,50 @@ def canonical_table(table: dict) -> dict:
     }
 
 
-def tables_path() -> Path:
+def serialized(text: str | None = None) -> tuple[dict, dict]:
+    """(data, memo) of a strict build: what `lark_standalone.Lark._load_from_dict` loads."""
+    from lark.grammar import Rule
+    from lark.lexer import TerminalDef
+
+    return build_strict(text).memo_serialize([TerminalDef, Rule])
+
+
+RUNTIME_HEADER = ("# Generated by `python -m animotion.grammar.tables` with lark.tools.standalone: do not edit.\n"
+                  "# Lark's LALR runtime, which loads the tables of act_tables.py (Lark's MPL-2.0 terms below).\n")
+
+
+def render_runtime() -> str:
+    """The source of `lark_standalone.py`: the code sections of Lark's standalone parser, no tables.
+
+    The sections are `lark.tools.standalone`'s own, as its `gen_standalone` writes them,
+    less the tables it would append; docstrings are kept (the tool's stripping goes by
+    the tokenizer, whose output differs between Pythons: this file must not)."""
+    import lark
+    from lark.tools import standalone
+
+    out = [RUNTIME_HEADER, f"__version__ = {lark.__version__!r}\n\n"]
+    for name in standalone.EXTRACT_STANDALONE_FILES:
+        with open(Path(standalone._larkdir) / name, encoding="utf-8") as f:
+            code = standalone.extract_sections(f)["standalone"]
+        out.append(code + "\n")
+    return "".join(out)
+
+
+def generated_path(name: str) -> Path:
     from importlib import resources
 
-    return Path(str(resources.files("animotion.grammar").joinpath("act_tables.py")))
+    return Path(str(resources.files("animotion.grammar").joinpath(name)))
+
+
+def tables_path() -> Path:
+    return generated_path("act_tables.py")
 
 
 def main() -> None:
-    path = tables_path()
-    path.write_bytes(render().encode("utf-8"))
-    print(f"wrote {path}")
+    for name, text in (("act_tables.py", render()), ("lark_standalone.py", render_runtime())):
+        path = generated_path(name)
+        path.write_bytes(text.encode("utf-8"))
+        print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -55,8 +55,11 @@ def test_help_loads_neither_numpy_nor_the_compiler(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "Commands:" in proc.stdout and "demo" in proc.stdout and "run" in proc.stdout
     for heavy in ("numpy", "scipy", "matplotlib", "lark", "serial", "animotion.compiler", "animotion.dsl",
-                  "animotion.runtime"):
+                  "animotion.runtime", "animotion.grammar"):
         assert family(mods, heavy) == [], f"`animotion --help` imported {heavy}"
+    # it imports every command's module for its summary: what one command needs is imported where it runs
+    for needed_by_one in ("difflib", "signal", "logging"):  # fmt --check, preview, the parser
+        assert needed_by_one not in mods, f"`animotion --help` imported {needed_by_one}"
 
 
 def test_running_a_plan_loads_no_parser_no_scipy_no_matplotlib(tmp_path, plan_file):
@@ -74,19 +77,26 @@ def test_lint_loads_no_plotting_and_no_serial(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "animotion.grammar.act_tables" in mods  # the committed tables, not a grammar build
     # interegular is the grammar build's collision check: loading the committed tables needs none
-    for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor", "interegular", "tomllib"):
+    # the tables load through the committed standalone runtime: no lark package at all; interegular
+    # is the grammar build's collision check, which loading the tables never runs
+    assert "animotion.grammar.lark_standalone" in mods
+    for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor", "lark", "interegular", "tomllib"):
         assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
+    # what only writing a file, reading a plan or building the grammar needs (~20 ms of imports)
+    for needed_elsewhere in ("secrets", "hashlib", "zipfile", "tempfile", "importlib.resources", "signal", "pprint"):
+        assert needed_elsewhere not in mods, f"`animotion lint` imported {needed_elsewhere}"
 
 
-def test_a_strict_build_after_a_lean_parse_still_checks_collisions():
-    # the parser keeps interegular out of a process's lark; a strict build in the same
-    # process puts it back, so two terminals that can match the same text are still caught
+def test_a_strict_build_after_a_parse_still_checks_collisions():
+    # parsing imports neither lark nor interegular (the standalone runtime loads the tables); a
+    # strict build in the same process imports both, so two terminals that can match the same
+    # text are still caught
     code = textwrap.dedent(
         """
         import sys
         from animotion.dsl import parse
-        assert "interegular" not in sys.modules
         parse("robot r { dof A }")
+        assert "interegular" not in sys.modules and "lark" not in sys.modules
         from animotion.grammar import tables
         try:
             tables.build_strict('start: A | B\\nA: /a+/\\nB: /a+b?/\\n')
@@ -118,3 +128,20 @@ def test_lint_asks_for_one_blas_thread_unless_the_user_chose(tmp_path, given, ex
                           text=True, timeout=120, env=env, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith(f"BLAS {expected}")
+
+
+def test_a_lint_process_runs_the_cyclic_collector_less_often(tmp_path):
+    # its objects live to its end and are acyclic: the collector's walks over them were ~8% of a compile
+    code = textwrap.dedent(
+        """
+        import atexit, gc, sys
+        atexit.register(lambda: print("GC", gc.get_threshold()[0]))
+        sys.argv = ["animotion", "lint", sys.argv[1]]
+        from animotion.cli import main
+        main()
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(ROOT / "library" / "pet.act")], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().endswith("GC 10000")
