@@ -33,10 +33,18 @@ RECORD = textwrap.dedent(
 
 
 def modules_loaded(tmp_path: Path, *argv: str) -> tuple[set[str], subprocess.CompletedProcess]:
+    """The modules the command loaded — less those this interpreter loads at every start
+    (a site-packages `.pth` file of the machine's, e.g. a CA bundle's, may import zipfile)."""
     record = tmp_path / "modules.json"
     proc = subprocess.run([sys.executable, "-c", RECORD, str(record), *argv], capture_output=True, text=True,
                           timeout=120, cwd=tmp_path)
-    return set(json.loads(record.read_text())), proc
+    return set(json.loads(record.read_text())) - at_start(tmp_path), proc
+
+
+def at_start(tmp_path: Path) -> set[str]:
+    out = subprocess.run([sys.executable, "-c", "import json, sys; print(json.dumps(sorted(sys.modules)))"],
+                         capture_output=True, text=True, timeout=60, cwd=tmp_path, check=True).stdout
+    return set(json.loads(out)) - {"json", "json.decoder", "json.scanner", "json.encoder", "_json"}
 
 
 def family(modules: set[str], top: str) -> list[str]:
