@@ -236,6 +236,22 @@ class FixedRateClock:
     def deadline(self, k: int | None = None) -> float:
         return self.t0 + (self.k if k is None else k) * self.period
 
+    def upcoming(self) -> float:
+        """The next deadline (on this clock), on the grid `align` asked for."""
+        if self.t0 is None:
+            self.start()
+        if self._grid is not None:
+            self._realign()
+        return self.deadline()
+
+    def sleep_until(self, when: float) -> None:
+        """Sleep (no spin, no statistics) until `when` on this clock: a point between deadlines."""
+        if self._sleep_until is not None:
+            if self.clock() < when:
+                self._sleep_until(when)
+        elif (remaining := when - self.clock()) > 0:
+            time.sleep(remaining)
+
     def wait(self) -> float:
         """Sleep until the next deadline; returns its nominal time (seconds since start)."""
         if self.t0 is None:

@@ -28,6 +28,17 @@ class TargetCache:
         self.times[self._head] = t
         self.count += 1
 
+    def mark(self) -> tuple:
+        """Where the ring is, for `rewind` (undo the pushes since: only the next slot is saved,
+        so at most one push)."""
+        nxt = (self._head + 1) % len(self.times)
+        return self._head, self.count, nxt, self.values[nxt].copy(), self.times[nxt]
+
+    def rewind(self, mark: tuple) -> None:
+        self._head, self.count, nxt, row, t = mark
+        self.values[nxt] = row
+        self.times[nxt] = t
+
     def _at(self, back: int) -> tuple[float, np.ndarray]:
         i = (self._head - back) % len(self.times)
         return self.times[i], self.values[i]

@@ -8,6 +8,12 @@
       -> TargetCache        derivatives (device units/s) for drivers that use them
       -> Driver.send        bytes
 
+`step` is `write(prepare(...))`. A show's motor loop prepares a frame ahead of
+its instant and only writes at the instant; when anything arrives in between (a
+command, a fault, a newer frame, the watchdog), `withdraw` puts the layer back
+as it was before `prepare`, so the frame is prepared again from the same state
+and what goes out is what an unprepared step would have sent.
+
 Modes: `watchdog` (no fresh frame in time, or the synthesis process died) and
 `stopping` (end of run) hold absolute DOFs at their last good target and ramp
 relative DOFs to 0 within their acceleration limit; `reset` eases everything to
@@ -20,6 +26,8 @@ whatever mode the layer is in, until the faults are cleared (`resume`, `reset`).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .calibration import Calibration
@@ -30,6 +38,17 @@ from .loop import Mode
 from .rig import Rig
 
 RUN, WATCHDOG, RESET, STOPPING, KILLED = Mode.RUN, Mode.WATCHDOG, Mode.RESET, Mode.STOPPING, Mode.KILLED
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """One frame's device command, computed and not yet sent (`MotorLayer.prepare`)."""
+
+    t: float
+    frame: np.ndarray | None  # the fresh frame it was prepared from (None: none came)
+    dev: np.ndarray | None  # device values to send (None: killed, nothing goes out)
+    rate: np.ndarray | None  # their derivative (device units/s)
+    undo: tuple  # the layer's state before `prepare` (`withdraw` restores it)
 
 
 class MotorLayer:
@@ -118,15 +137,32 @@ class MotorLayer:
 
     def step(self, t: float, frame: np.ndarray | None) -> np.ndarray | None:
         """One frame at time `t`. `frame` None means no fresh frame arrived."""
+        return self.write(self.prepare(t, frame))
+
+    def prepare(self, t: float, frame: np.ndarray | None) -> Prepared:
+        """Everything of a step but the driver's send: limits, slew, calibration, derivative."""
+        undo = (self.target, self.out, self.dev, self.limiter.save(), self.cache.mark())
         if frame is not None:
             self.target = self.limiter.sanitize(frame)  # always sanitize: NaN counts stay honest
         if self.mode == KILLED:
-            return None
+            return Prepared(t, frame, None, None, undo)
         self.out = self.limiter.step(self._goal(), self.dt)
         dev_f = self.cal.to_device(self.out)
         self.dev = self.driver.quantize(self.out) if self.driver is not None else self.cal.to_device_int(self.out)
         self.cache.push(t, dev_f)
+        return Prepared(t, frame, self.dev, self.cache.velocity(), undo)
+
+    def write(self, p: Prepared) -> np.ndarray | None:
+        """Send a prepared frame (the last one prepared, not withdrawn)."""
+        if p.dev is None:
+            return None
         if self.driver is not None:
-            self.driver.send(self.dev, self.cache.velocity())
+            self.driver.send(p.dev, p.rate)
         self.frames += 1
-        return self.dev
+        return p.dev
+
+    def withdraw(self, p: Prepared) -> None:
+        """Undo `prepare` (the last one, unsent): the layer is as it was before it."""
+        self.target, self.out, self.dev, lim, mark = p.undo
+        self.limiter.restore(lim)
+        self.cache.rewind(mark)

@@ -57,6 +57,14 @@ class Limiter:
         self.vel = np.zeros(self.n)
         self._step = np.zeros(self.n)
 
+    def save(self) -> tuple:
+        """The state `sanitize` and `step` change, for `restore` (a frame prepared, then withdrawn).
+        Those reassign their arrays rather than write into them, so references suffice."""
+        return self.pos, self.vel, self._step, self._dt, self.last_good, self.nan_count, self.nan_by_dof
+
+    def restore(self, state: tuple) -> None:
+        self.pos, self.vel, self._step, self._dt, self.last_good, self.nan_count, self.nan_by_dof = state
+
     def sanitize(self, frame: np.ndarray) -> np.ndarray:
         """NaN/inf -> last good value (counted); then clamp to [lo, hi]."""
         x = np.array(frame, dtype=np.float64, copy=True).reshape(-1)
@@ -65,7 +73,7 @@ class Limiter:
         bad = ~np.isfinite(x)
         if bad.any():
             self.nan_count += int(bad.sum())
-            self.nan_by_dof += bad
+            self.nan_by_dof = self.nan_by_dof + bad  # a new array: save() holds the old one
             x[bad] = self.last_good[bad]
         x = np.clip(x, self.lo, self.hi)
         self.last_good = x

@@ -160,6 +160,11 @@ class MotorLoop:
             acts.events.append("watchdog: frames again; running")
         return acts
 
+    def quiet(self, now: float) -> bool:
+        """A tick at `now` with nothing new (no command, frame, sample; the parent there)
+        would change nothing: the watchdog's deadline has not passed."""
+        return not (self.mode == Mode.RUN and now - self.last_fresh > self.watchdog)
+
     def finished(self, now: float, wheels_stopped: bool) -> bool:
         """After the step: does the loop end here?"""
         if self.mode == Mode.STOPPING:

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import select
 import signal
 import time
 from dataclasses import dataclass
@@ -43,7 +44,7 @@ from .clock import FixedRateClock, use_realtime
 from .drivers.base import WHEEL_STATES, WHEELS_NONE
 from .events import EventReader, EventWriter
 from .health import HealthBoard, MotorHealth
-from .layer import KILLED, MotorLayer
+from .layer import KILLED, MotorLayer, Prepared
 from .loop import STOP_TIMEOUT, Actions, Command, Mode, MotorLoop
 from .rig import Rig
 
@@ -194,55 +195,153 @@ def _apply(acts: Actions, layer: MotorLayer, driver, events: EventWriter) -> Non
         layer.hold_fault(fault.dof, fault.present)
 
 
+PREPARE = 0.5  # aligned: periods before its instant a frame is prepared (its frame loop hands it over before that)
+
+
+def prepare_ahead(rate: float) -> float:
+    """Seconds before its instant an aligned loop prepares a frame. Mid-period: every motor
+    loop on the machine prepares well before the instant they all write at (10 of them on
+    2 cores, ~0.5 ms each under load), and apart from it (where each write only waits for
+    the writes, not for the other loops' work)."""
+    return PREPARE / rate
+
+
+class _Cycle:
+    """One frame period's plumbing around MotorLoop and MotorLayer: read what came (the
+    devices' replies, the parent's commands, the slot), decide (tick), carry it out, prepare
+    the frame; `recheck` at its instant redoes that if anything came since; `write` sends."""
+
+    def __init__(self, layer: MotorLayer, driver, slot: FrameSlot, cmd_conn, events: EventWriter,
+                 machine: MotorLoop, board: "HealthBoard"):
+        self.layer, self.driver, self.slot, self.cmd_conn, self.events = layer, driver, slot, cmd_conn, events
+        self.machine, self.board = machine, board
+        self.seq = 0.0
+        self._pipe = select.poll()  # one poll(2) on the command pipe (Connection.poll builds a selector per call)
+        self._pipe.register(cmd_conn.fileno(), select.POLLIN)
+        self.samples: list = []  # read-backs since the last housekeeping (the health board's)
+        self.age = 0.0
+
+    def _nothing_new(self, now: float) -> bool:
+        """Nothing a tick at `now` would act on: no reply, no command (nor the pipe closing), no
+        frame, no watchdog deadline passed. Cheap, for the instant (the work is done beforehand)."""
+        self.driver.poll()
+        return (not self.driver.samples and self.slot.view[0] == self.seq and not self._pipe.poll(0)
+                and self.machine.quiet(now))
+
+    def _take(self, now: float) -> tuple[Actions, np.ndarray | None]:
+        self.driver.poll()  # replies that have arrived, never waited for
+        samples = self.driver.readback()
+        self.samples += samples
+        commands, alive = _commands(self.cmd_conn, self.machine.parent_alive)
+        self.seq, frame = self.slot.read(self.seq)
+        acts = self.machine.tick(now, commands, frame is not None, parent_alive=alive, samples=samples)
+        self.age = acts.age
+        return acts, frame
+
+    def _prepare(self, t: float, acts: Actions, frame: np.ndarray | None) -> Prepared:
+        _apply(acts, self.layer, self.driver, self.events)
+        return self.layer.prepare(t, frame)
+
+    def prepare(self, now: float, t: float) -> Prepared | None:
+        """Take what came and prepare the frame for nominal time `t`; None: leave the loop now."""
+        acts, frame = self._take(now)
+        return None if acts.exit_now else self._prepare(t, acts, frame)
+
+    def recheck(self, now: float, t: float, p: Prepared) -> Prepared | None:
+        """At the instant: a command, a fault, the watchdog, a newer frame or a skipped deadline
+        since `p` was prepared wins -- `p` is withdrawn and the frame prepared again from the state
+        before it, as an unprepared loop would have done at this instant. None: leave now."""
+        if t == p.t and self._nothing_new(now):
+            return p
+        acts, frame = self._take(now)
+        if acts.exit_now:
+            self.layer.withdraw(p)
+            return None
+        if frame is None and t == p.t and not (acts.transitions or acts.events or acts.faults or acts.clear_faults):
+            return p
+        self.layer.withdraw(p)
+        return self._prepare(t, acts, frame if frame is not None else p.frame)
+
+    def write(self, p: Prepared) -> None:
+        try:
+            self.layer.write(p)
+        except DriverError as e:
+            self.events.put("event", str(e))
+
+    def housekeeping(self, stats: np.ndarray, clock: FixedRateClock, t: float) -> None:
+        """Between frames: a port that came back, the health board, the stats."""
+        if self.driver.tick():
+            self.layer.reconnected()  # ramp from where the device was left, not from where we got to
+        self.board.update(self.samples, self.machine.faults, self.driver.health())
+        self.samples = []
+        _publish(stats, clock, t, self.layer, self.driver, self.age, self.events, self.board)
+
+
 def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.ndarray, cmd_conn,
           events: EventWriter, watchdog: float, spin: float, board: "HealthBoard | None" = None,
           grid_raw=None, send_log: str | None = None) -> None:
-    """Plumbing only: the clock, the pipe, the slot and the driver's I/O around MotorLoop's decisions."""
-    def event(msg: str) -> None:
-        events.put("event", msg)
+    """Plumbing only: the clock, the pipe, the slot and the driver's I/O around MotorLoop's decisions.
 
+    Aligned (a show: every robot's loop writes at the same instants, 10 of them on 2 cores),
+    a frame is prepared `prepare_ahead` before its instant and the loop does only the write at
+    the instant (a re-check first: what came since wins), then sleeps: the other loops write
+    theirs without waiting for this one's housekeeping. Unaligned, all of it runs at the deadline."""
     # with a grid (MotorProcess.align), deadlines sit on the parent's frame instants: time.monotonic's clock
     clock = FixedRateClock(rate, spin=spin, clock=time.monotonic if grid_raw is not None else time.perf_counter)
     grid = np.frombuffer(grid_raw, dtype=np.float64) if grid_raw is not None else None
+    ahead = prepare_ahead(rate) if grid is not None else 0.0
     sent = open(send_log, "w", buffering=1, encoding="utf-8") if send_log else None  # lines: others follow it
     machine = MotorLoop(layer.rig, watchdog, time.monotonic())
-    board = board or HealthBoard(layer.rig, None)
-    seq = 0.0
+    cycle = _Cycle(layer, driver, slot, cmd_conn, events, machine, board or HealthBoard(layer.rig, None))
     clock.start()
+    t = 0.0
+    written: tuple[float, float] | None = None  # (tag, monotonic) of the last tagged frame sent, not yet logged
+
+    def log_written() -> None:
+        nonlocal written
+        if sent is not None and written is not None:
+            sent.write(f"{written[0]:.0f},{written[1]:.6f}\n")  # when the tagged frame went to the driver
+        written = None
+
     try:
         while True:
             if grid is not None and np.isfinite(g := float(grid[0])):
                 clock.align(g)
-            t = clock.wait()
-            now = time.monotonic()
-            driver.poll()  # replies that have arrived, never waited for
-            samples = driver.readback()
-            commands, alive = _commands(cmd_conn, machine.parent_alive)
-            seq, frame = slot.read(seq)
-            acts = machine.tick(now, commands, frame is not None, parent_alive=alive, samples=samples)
-            if acts.exit_now:
+            if ahead:
+                clock.sleep_until(clock.upcoming() - ahead)
+                log_written()
+                if machine.finished(time.monotonic(), layer.wheels_stopped()):
+                    break
+                if np.isfinite(g := float(grid[0])):
+                    clock.align(g)  # the latest estimate (the frame loop's hand-over)
+                cycle.housekeeping(stats, clock, t)
+                p = cycle.prepare(time.monotonic(), clock.k * clock.period)
+                if p is None:
+                    break
+                t = clock.wait()
+                p = cycle.recheck(time.monotonic(), t, p)
+            else:
+                t = clock.wait()
+                p = cycle.prepare(time.monotonic(), t)
+            if p is None:
                 break
-            _apply(acts, layer, driver, events)
-            try:
-                layer.step(t, frame)
-            except DriverError as e:
-                event(str(e))
-            if sent is not None and frame is not None and slot.tag >= 0:  # NaN compares false: untagged
-                sent.write(f"{slot.tag:.0f},{time.monotonic():.6f}\n")  # when the tagged frame went to the driver
-            if driver.tick():
-                layer.reconnected()  # ramp from where the device was left, not from where we got to
-            board.update(samples, machine.faults, driver.health())
-            _publish(stats, clock, t, layer, driver, acts.age, events, board)
-            if machine.finished(now, layer.wheels_stopped()):
-                break
+            cycle.write(p)
+            if p.frame is not None and slot.tag >= 0:  # NaN compares false: untagged
+                written = (slot.tag, time.monotonic())
+            if not ahead:  # aligned, the rest waits until the other loops have written this instant's frames
+                log_written()
+                cycle.housekeeping(stats, clock, t)
+                if machine.finished(time.monotonic(), layer.wheels_stopped()):
+                    break
     finally:
         if sent is not None:
+            log_written()
             sent.close()
         final = layer.dev if layer.dev is not None else driver.neutral
         try:
             driver.close(final if layer.mode != KILLED else None)
         except Exception as e:  # the port may be gone; nothing more to do
-            event(f"closing {driver.name}: {e}")
+            events.put("event", f"closing {driver.name}: {e}")
         stats[STAT_FIELDS.index("wheels")] = WHEEL_STATES.index(driver.wheel_state())
 
 
