@@ -5,8 +5,12 @@ A robot sends t1 (its clock); the conductor answers with t2 (receipt) and t3
     offset = ((t2 - t1) + (t3 - t4)) / 2   (conductor = robot + offset)
     delay  = (t4 - t1) - (t3 - t2)
 and a sample's error is at most delay / 2. Only the lowest-delay samples of a
-recent window are kept (a loaded machine delays some replies a lot); when they
-span long enough, a line through them also follows a drifting local clock.
+recent window are kept (a loaded machine delays some replies a lot), each
+weighted by 1 / delay (a sample's error bound); when they span long enough and
+their drift is more than noise, a line through them follows a drifting local
+clock. (On a loaded machine, 10 robots: the plain median of the kept samples and
+an unconditional line put the robots' estimates ~1.0 ms apart, p50; weighted,
+with the drift only where significant, 0.3 ms; benchmarks/show.py.)
 """
 from __future__ import annotations
 
@@ -14,10 +18,11 @@ from collections import deque
 
 import numpy as np
 
-WINDOW = 48  # recent samples considered
+WINDOW = 96  # recent samples considered
 BEST = 0.35  # fraction of them (lowest delay) kept
 MIN_SPAN = 1.0  # seconds the kept samples must span before a drift is fitted
 MAX_DRIFT = 1e-3  # |drift| above 1000 ppm is noise, not a clock
+SIGNIFICANT = 3.0  # a fitted drift is used only beyond this many standard errors (else it adds noise)
 
 
 class ClockSync:
@@ -58,12 +63,15 @@ class ClockSync:
         a = np.array(self.samples)
         keep = a[np.argsort(a[:, 2], kind="stable")[: max(3, int(np.ceil(len(a) * BEST)))]]
         t, off = keep[:, 0], keep[:, 1]
-        tref = float(t.mean())
-        if len(keep) >= 4 and float(t.max() - t.min()) >= MIN_SPAN:
-            drift, at = np.polyfit(t - tref, off, 1)
-            if abs(drift) <= MAX_DRIFT:
+        w = 1.0 / np.maximum(keep[:, 2], 1e-6)  # a sample's error is at most delay / 2
+        tref = float(np.average(t, weights=w * w))
+        if len(keep) >= 6 and float(t.max() - t.min()) >= MIN_SPAN:
+            (drift, at), cov = np.polyfit(t - tref, off, 1, w=w, cov="unscaled")
+            residual = w * (off - at - drift * (t - tref))
+            stderr = float(np.sqrt(cov[0, 0] * np.dot(residual, residual) / (len(t) - 2)))
+            if SIGNIFICANT * stderr < abs(drift) <= MAX_DRIFT:
                 return tref, float(at), float(drift)
-        return tref, float(np.median(off)), 0.0
+        return tref, float(np.average(off, weights=w * w)), 0.0
 
     def to_local(self, conductor: float, local_now: float) -> float:
         """The local time at which the conductor's clock reads `conductor`, using the
