@@ -130,6 +130,7 @@ def main() -> int:
         return 0
     from animotion.show import LEAD
     from animotion.show.dds import loopback_config
+    from animotion.show.robot import FEED
 
     from showkit import build_plans
 
@@ -147,7 +148,7 @@ def main() -> int:
             ms = lambda p: "p50 {:.3f} p99 {:.3f} max {:.3f} ms".format(*(x * 1e3 for x in p))  # noqa: E731
             print(f"{rate:5g} Hz: {r['frames']} common frames, identical frames: {r['identical']} (goal: True)")
             print(f"         skew at the driver  {ms(r['wire'])}  (goal p50 <= 1 ms; {r['wire_n']} frames)")
-            print(f"         hand-over skew      {ms(r['handover'])}  (frame loops, {1e3 / rate * 0.5:.1f} ms ahead)")
+            print(f"         hand-over skew      {ms(r['handover'])}  (frame loops, {1e3 / rate * FEED:.1f} ms ahead)")
             print(f"         hand-over lateness  {ms(r['late'])}")
             print(f"         live commands {r['commands']} (robot x command), late {r['late_commands']} (goal 0) "
                   f"with lead {LEAD * 1e3:.0f} ms: arrival margin min {r['margin_min'] * 1e3:.1f} ms, "

@@ -24,6 +24,7 @@ import numpy as np
 from animotion.diagnostics import DriverError
 from animotion.runtime import commands as C
 from animotion.runtime.engine import Runtime
+from animotion.runtime.motor.process import PREPARE
 from animotion.runtime.plan import Plan
 
 from . import dds, log
@@ -32,7 +33,9 @@ from .messages import ENDED, ClockPing, ClockPong, Header, JointState, ShowClock
 from .trace import commands_path
 
 SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling starts
-FEED = 0.5  # periods before its instant a frame is computed and handed to an aligned motor process (sent at the instant)
+# periods before its instant a frame is computed and handed to an aligned motor process: a quarter period
+# before that process prepares it (PREPARE), which then only writes it at the instant
+FEED = PREPARE + 0.25
 PING_FAST, PING_SLOW = 0.05, 0.1  # seconds between clock pings until the window is half full / after
 PING_BURST = 3  # pings at once until the clock estimate is ready (3 samples): joining waits for it
 JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame above it)
