@@ -107,6 +107,26 @@ def test_clock_sync_follows_an_offset_and_drifting_clock():
     assert abs(sync.to_local(18.0, local(18.0)) - local(18.0)) < 5e-4
 
 
+def test_clock_noise_is_not_taken_for_a_drift_and_low_delay_samples_weigh_most():
+    """Two clocks that agree (one machine), replies delayed as on a loaded one: each leg
+    0.3-1.5 ms, one direction slower for this robot (asymmetry biases each sample by half
+    the difference). The estimate fits no drift out of that noise, and leans on the
+    lowest-delay samples: within 0.2 ms where a sample's own bound is delay / 2 >= 0.3 ms."""
+    rng = np.random.default_rng(3)
+    sync = ClockSync()
+    errors = []
+    for i in range(120):
+        t = 100.0 + 0.1 * i
+        out, back = 0.0003 + rng.exponential(0.0006), 0.0003 + rng.exponential(0.0003)  # out slower: biased
+        sync.add(t, t + out, t + out + 0.00005, t + out + 0.00005 + back)
+        if i >= 30:
+            now = t + out + 0.00005 + back
+            errors.append(sync.offset(now))  # truth: 0
+            assert sync._fit[2] == 0.0  # no drift made of noise
+    assert np.median(np.abs(errors)) < 2e-4, np.median(np.abs(errors))
+    assert sync.delay >= 6e-4  # every sample's own bound was >= 0.3 ms
+
+
 def test_impossible_samples_are_ignored():
     sync = ClockSync()
     sync.add(5.0, 1.0, 1.0, 4.0)  # received before it was sent
