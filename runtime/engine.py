@@ -179,6 +179,7 @@ class Runtime:
         # behaviours left, time); see _foresee
         self._foreseen: tuple | None = None
         self._foreseen_done: set[tuple[bytes, int]] = set()  # (behaviours' targets, behaviour) foreseen
+        self._foresight = True  # off while catching up (`catch_up`): no command comes in the past
         # The filter's look-ahead is causal: it extrapolates the state as it is at frame
         # `_present` (events before that frame's time) and never reads a later event;
         # `_pending` is the time of the first event it has not seen yet (None: not known).
@@ -290,7 +291,7 @@ class Runtime:
                     busy = self._coarse.prefetch() or busy
                 if self._computed == computed:  # still quiet: the next block of frames, ahead
                     self._compute_ahead(n)
-                if self._computed == computed and not busy:  # a frame with nothing else: a plan a command may need
+                if self._computed == computed and not busy and self._foresight:  # nothing else: a plan a command may need
                     self._foresee(n)
             else:
                 y = self._stream.next()
@@ -305,6 +306,17 @@ class Runtime:
             keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
             self.timeline.forget_before(self.time - keep)
         return y  # float64[D] that nothing else holds: the caller may keep or change it
+
+    def catch_up(self, frame: int) -> None:
+        """Step until `frame` is the next frame, the frames discarded (a show's late joiner
+        reaching the show's present): the same state as that many `step()`s, without the
+        plans foreseen for commands on the way (~25 % of it; none will come in the past)."""
+        self._foresight = False
+        try:
+            while self.frame < frame:
+                self.step()
+        finally:
+            self._foresight = True
 
     def _enter(self, n: int, since: float | None = None) -> None:
         """Events have entered the look-ahead at frame n, the first at time `since` (default:

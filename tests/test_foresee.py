@@ -42,3 +42,21 @@ def test_a_select_finds_its_plan_built_and_the_output_is_unchanged(pet, monkeypa
     # without foresight each Select's step builds its crossfade's plan; with it, none does
     assert sum(built0[k] for k in (0, 2, 3)) >= 2, built0
     assert [built[k] for k in (0, 2, 3)] == [0, 0, 0], built
+
+
+@pytest.mark.parametrize("rate", [30.0, 100.0])
+def test_catch_up_reaches_the_state_stepping_reaches(pet, rate):
+    """A show's late joiner: catch_up(n) (no plans foreseen on the way) leaves the runtime
+    where n steps do -- every frame after it bit-identical, commands on the way included."""
+    def session():
+        rt = Runtime(pet, rate=rate, seed=3)
+        for t, cmd in [(0.0, C.Select("HAPPY")), (0.5, C.Drive(0.6, 0.2)), (1.2, C.Select("SAD")), (2.0, C.Look(0.3, 0.6))]:
+            rt.command_at(cmd, t)
+        return rt
+    a, b = session(), session()
+    n = int(2.5 * rate)
+    a.catch_up(n)
+    for _ in range(n):
+        b.step()
+    assert a.frame == b.frame == n
+    np.testing.assert_array_equal(np.array([a.step() for _ in range(60)]), np.array([b.step() for _ in range(60)]))

@@ -208,8 +208,7 @@ class ShowRobot:
                 self.update(now)  # may join (a new runtime) or move `base` (the clock estimate)
                 rt = self.runtime
                 due = int(math.floor((now - self.base) * self.rate))  # the last frame whose instant is past
-                while rt.frame <= due:  # behind (joining, or a stall): step, don't send, keep the phase
-                    rt.step()
+                rt.catch_up(due + 1)  # behind (joining, or a stall): step, don't send, keep the phase
                 frame = rt.step()
                 k = rt.frame - 1
                 instant = self.base + k * self.period
