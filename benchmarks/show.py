@@ -27,6 +27,7 @@ sim motor process; the conductor a real `animotion show`. DDS stays on loopback
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import signal
@@ -135,6 +136,10 @@ def main() -> int:
     from showkit import build_plans
 
     os.environ["CYCLONEDDS_URI"] = loopback_config()  # this process's own participant (the live commands) too
+    # robots start from bytecode, as an installed package's do: under PYTHONDONTWRITEBYTECODE (set here
+    # in CI) each would compile the project's sources at every start (~0.1 s of CPU quiet, part of a rejoin)
+    for folder in ("animotion", "dsl", "compiler", "runtime", "grammar", "library", "codegen"):
+        compileall.compile_dir(ROOT / folder, quiet=1)
     seconds = 3.0 if args.quick else 6.0
     print(f"{args.robots} robots (sim driver, own motor processes), {seconds:g} s of show per rate; "
           f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
