@@ -41,6 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
+REJOIN_WAIT = 30.0  # seconds the restarted robot has to rejoin (the conductor plays on that long at least)
 COMMANDS = [{"look": [0.2, 0.7]}, {"select": "SAD", "level": 0.6}, {"look": [0.8, 0.3]}, {"release": "SAD"},
             {"look": [0.5, 0.5]}]
 
@@ -71,7 +72,7 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
         # every robot up (idle) before the show starts, so all follow from show time 0
         wait_for(lambda: all((traces / f"{n}.csv").exists() for n in names), 180, "the robots to start")
         conductor = animotion(["show", str(band), "--scene", "band", "--name", "band", "--start", "1",
-                               "--duration", f"{seconds + 12:g}"], env, work / f"conductor-{rate:g}.log")
+                               "--duration", f"{seconds + REJOIN_WAIT + 10:g}"], env, work / f"conductor-{rate:g}.log")
         procs.append(conductor)
         wait_for(lambda: all(sending_since(Path(sent_path(traces / f"{n}.csv")), t0) for n in names), 120,
                  "every robot to follow")
@@ -90,14 +91,17 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
         procs.append(animotion(["run", str(pet), "--join", "r1@band", "--rate", f"{rate:g}", "--duration", "600"], env2,
                                work / f"r1-restart-{rate:g}.log"))
         sent2 = Path(sent_path(traces2 / "r1.csv"))
-        wait_for(lambda: sending_since(sent2, exec_at), 60, "r1 to rejoin")
-        time.sleep(1.0)
-        first = read_sent(sent2)
-        k1 = min(first)
-        rejoin = first[k1] - exec_at
-        ref0 = read_sent(sent_path(traces / "r0.csv"), after=exec_at)
-        phase = abs(first[k1] - ref0[k1]) if k1 in ref0 else float("nan")
-        conductor.wait(seconds + 120)
+        try:  # on an overloaded machine a restart can take longer than the show has left: say so, keep the rest
+            wait_for(lambda: sending_since(sent2, exec_at), REJOIN_WAIT, "r1 to rejoin")
+        except TimeoutError:
+            rejoin = float("inf")
+        else:
+            time.sleep(1.0)
+            first = read_sent(sent2)
+            k1 = min(first)
+            rejoin = first[k1] - exec_at
+            ref0 = read_sent(sent_path(traces / "r0.csv"), after=exec_at)
+            phase = abs(first[k1] - ref0[k1]) if k1 in ref0 else float("nan")
     finally:
         stop(procs)
     tr = [read_trace(traces / f"{n}.csv") for n in names]
@@ -158,8 +162,11 @@ def main() -> int:
             print(f"         live commands {r['commands']} (robot x command), late {r['late_commands']} (goal 0) "
                   f"with lead {LEAD * 1e3:.0f} ms: arrival margin min {r['margin_min'] * 1e3:.1f} ms, "
                   f"p50 {r['margin_p50'] * 1e3:.1f} ms")
-            print(f"         rejoin after kill -9   {r['rejoin']:.3f} s from exec to its first show frame at the driver"
-                  f" (goal <= 1 s); that frame's skew vs r0 {r['rejoin_phase'] * 1e3:.3f} ms")
+            if np.isfinite(r["rejoin"]):
+                print(f"         rejoin after kill -9   {r['rejoin']:.3f} s from exec to its first show frame at the driver"
+                      f" (goal <= 1 s); that frame's skew vs r0 {r['rejoin_phase'] * 1e3:.3f} ms")
+            else:
+                print(f"         rejoin after kill -9   none within {REJOIN_WAIT:g} s (goal <= 1 s)")
             ok = ok and r["identical"]
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
     return 0 if ok else 1
