@@ -3,6 +3,7 @@
     python benchmarks/show.py            # 10 robots, 30 and 100 Hz, a 6 s stretch of show each
     python benchmarks/show.py --quick    # a 3 s stretch each
     python benchmarks/show.py --robots 3 # a quieter setting
+    python benchmarks/show.py --loops 10 # only 10 aligned motor loops (no DDS): prepared ahead vs not, same run
 
 Each robot is a real `animotion run pet.plan --join rN@band` process with its own
 sim motor process; the conductor a real `animotion show`. DDS stays on loopback
@@ -121,13 +122,77 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
             "rejoin": rejoin, "rejoin_phase": phase, "since_follow": followed_at - t0}
 
 
+def motor_loops(n: int, rate: float, seconds: float, work: Path, prepare: bool) -> dict:
+    """n aligned motor processes (sim driver) on one grid, fed by this process as a show robot
+    feeds its own (FEED periods ahead): the spread of their writes, without DDS or frame loops."""
+    from animotion.runtime.motor.process import MotorProcess
+    from animotion.runtime.motor.rig import default_rig
+    from animotion.show.robot import FEED
+    from animotion.show.trace import percentiles, read_sent, wire_skew
+
+    from emulators.plans import pet_plan
+
+    rig = default_rig(pet_plan())
+    rest = np.array([d.rest for d in rig.dofs])
+    logs = [work / f"loop{i}-{rate:g}-{int(prepare)}.sent.csv" for i in range(n)]
+    motors = [MotorProcess(rig, rate, aligned=True, send_log=str(p), start_method="fork", prepare=prepare).start() for p in logs]
+    period = 1.0 / rate
+    grid = time.monotonic() + 0.5
+    cpu0 = [_cpu(m.proc.pid) for m in motors]
+    for k in range(int(seconds * rate)):
+        while (rem := grid + (k - FEED) * period - time.monotonic()) > 0:
+            time.sleep(rem)
+        frame = rest + 0.1 * np.sin(0.1 * k)
+        for m in motors:
+            m.align(grid)
+            m.send(frame, float(k))
+    cpu = [_cpu(m.proc.pid) - c for m, c in zip(motors, cpu0)]
+    for m in motors:
+        m.stop()
+    sent = [read_sent(p) for p in logs]
+    after = np.concatenate([[t - (grid + k * period) for k, t in s.items()] for s in sent])
+    return {"skew": percentiles(wire_skew(sent)), "after": percentiles(after), "cpu": float(np.mean(cpu)) / (seconds + 0.5)}
+
+
+def _cpu(pid: int) -> float:
+    """CPU seconds a process has used (Linux /proc)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def main_loops(n: int, rates: list[float], seconds: float) -> int:
+    print(f"{n} aligned motor loops (sim driver) on one grid, no DDS; {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.1f} at the start; baseline: the same loops doing all their work at the instant")
+    ms = lambda p: "p50 {:.3f} p99 {:.3f} max {:.3f} ms".format(*(x * 1e3 for x in p))  # noqa: E731
+    with tempfile.TemporaryDirectory(prefix="animotion-loops-") as tmp:
+        for rate in rates:
+            runs = {False: [], True: []}
+            for prepare in (False, True, False, True):  # taking turns: the machine's load drifts
+                runs[prepare].append(motor_loops(n, rate, seconds, Path(tmp), prepare))
+            for prepare in (False, True):
+                r = runs[prepare]
+                best = min(r, key=lambda x: x["skew"][0])
+                each = ", ".join(f"{x['skew'][0] * 1e3:.3f}" for x in r)
+                label = "prepared ahead" if prepare else "baseline"
+                print(f"{rate:5g} Hz {label:14s}  skew {ms(best['skew'])} (p50 of the {len(r)} runs: {each} ms; goal p50 <= 1 ms);"
+                      f" write after its instant p50 {best['after'][0] * 1e3:.3f} ms; CPU {np.mean([x['cpu'] for x in r]) * 100:.1f} % a loop")
+            b, a = (min(x["skew"][0] for x in runs[p]) for p in (False, True))
+            print(f"         skew p50 prepared / baseline: {a / b:.2f}")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a 3 s stretch of show per rate")
     ap.add_argument("--robots", type=int, default=10)
     ap.add_argument("--rates", default="30,100", help="comma-separated frame rates")
     ap.add_argument("--keep", metavar="DIR", help="work in DIR and keep the logs and traces (default: a temporary one)")
+    ap.add_argument("--loops", type=int, metavar="N", help="only N aligned motor loops on one grid (no DDS): prepared vs at the instant")
     args = ap.parse_args()
+    if args.loops:
+        return main_loops(args.loops, [float(r) for r in args.rates.split(",")], 3.0 if args.quick else 5.0)
     try:
         import cyclonedds  # noqa: F401
     except ImportError:

@@ -131,7 +131,7 @@ def _realtime_start(event) -> None:
 
 def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, watchdog: float, spin: float,
                 driver_kw: dict, health_raw=None, grid_raw=None, send_log: str | None = None,
-                parent_fds: tuple = ()) -> None:
+                parent_fds: tuple = (), prepare: bool = True) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it asks us to stop
     for fd in parent_fds:  # forked: the parent's pipe ends came along; held here, its death would go unseen
         os.close(fd)
@@ -158,7 +158,7 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
     events.put("ready")
     _realtime_start(event)
     try:
-        _loop(layer, driver, rate, slot, stats, cmd_conn, events, watchdog, spin, board, grid_raw, send_log)
+        _loop(layer, driver, rate, slot, stats, cmd_conn, events, watchdog, spin, board, grid_raw, send_log, prepare)
     except Exception as e:  # a bug of ours; the finally in _loop has already stopped the wheels
         events.put("event", f"motor loop failed: {type(e).__name__}: {e}")
     finally:
@@ -279,7 +279,7 @@ class _Cycle:
 
 def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.ndarray, cmd_conn,
           events: EventWriter, watchdog: float, spin: float, board: "HealthBoard | None" = None,
-          grid_raw=None, send_log: str | None = None) -> None:
+          grid_raw=None, send_log: str | None = None, prepare: bool = True) -> None:
     """Plumbing only: the clock, the pipe, the slot and the driver's I/O around MotorLoop's decisions.
 
     Aligned (a show: every robot's loop writes at the same instants, 10 of them on 2 cores),
@@ -289,7 +289,7 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
     # with a grid (MotorProcess.align), deadlines sit on the parent's frame instants: time.monotonic's clock
     clock = FixedRateClock(rate, spin=spin, clock=time.monotonic if grid_raw is not None else time.perf_counter)
     grid = np.frombuffer(grid_raw, dtype=np.float64) if grid_raw is not None else None
-    ahead = prepare_ahead(rate) if grid is not None else 0.0
+    ahead = prepare_ahead(rate) if grid is not None and prepare else 0.0
     sent = open(send_log, "w", buffering=1, encoding="utf-8") if send_log else None  # lines: others follow it
     machine = MotorLoop(layer.rig, watchdog, time.monotonic())
     cycle = _Cycle(layer, driver, slot, cmd_conn, events, machine, board or HealthBoard(layer.rig, None))
@@ -367,10 +367,12 @@ class MotorProcess:
 
     def __init__(self, rig: Rig, rate: float, *, watchdog: float | None = None, start_method: str = "spawn",
                  spin: float = 0.0002, driver_kw: dict | None = None, aligned: bool = False,
-                 send_log: str | None = None):
+                 send_log: str | None = None, prepare: bool = True):
         """`aligned`: the loop's deadlines follow `align()` (a show's frame instants);
         `send_log`: a CSV path where the loop writes ``tag,monotonic`` for each fresh
-        frame sent with a tag >= 0 (measurement)."""
+        frame sent with a tag >= 0 (measurement); `prepare` (aligned): each frame is
+        prepared half a period before its instant and only written at it (False: all
+        of it at the instant, as an unaligned loop does; benchmarks/show.py --loops)."""
         self.rig = rig
         self.rate = float(rate)
         self.watchdog = float(watchdog if watchdog is not None else rig.watchdog)
@@ -383,6 +385,7 @@ class MotorProcess:
         self.spin = spin
         self.driver_kw = driver_kw or {}
         self.aligned = aligned
+        self.prepare = prepare  # aligned: frames prepared ahead of their instants (False: at them; a benchmark's baseline)
         self.grid_raw = self.ctx.RawArray("d", [float("nan")]) if aligned else None
         self.send_log = send_log
         self.proc = None
@@ -397,7 +400,7 @@ class MotorProcess:
             target=_motor_main, name="animotion-motor", daemon=True,
             args=(self.rig, self.rate, self.slot.raw, self.stats_raw, cmd_r, evt_w, self.watchdog, self.spin, self.driver_kw,
                   self.health_raw, self.grid_raw, self.send_log,
-                  (self._cmd.fileno(), self._evt.fileno()) if forked else ()))
+                  (self._cmd.fileno(), self._evt.fileno()) if forked else (), self.prepare))
         self.proc.start()
         cmd_r.close()
         evt_w.close()
