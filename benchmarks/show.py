@@ -3,6 +3,7 @@
     python benchmarks/show.py            # 10 robots, 30 and 100 Hz, a 6 s stretch of show each
     python benchmarks/show.py --quick    # a 3 s stretch each
     python benchmarks/show.py --robots 3 # a quieter setting
+    python benchmarks/show.py --loops 10 # only 10 aligned motor loops (no DDS): prepared ahead vs not, same run
 
 Each robot is a real `animotion run pet.plan --join rN@band` process with its own
 sim motor process; the conductor a real `animotion show`. DDS stays on loopback
@@ -27,6 +28,7 @@ sim motor process; the conductor a real `animotion show`. DDS stays on loopback
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import signal
@@ -40,6 +42,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
+REJOIN_WAIT = 30.0  # seconds the restarted robot has to rejoin (the conductor plays on that long at least)
 COMMANDS = [{"look": [0.2, 0.7]}, {"select": "SAD", "level": 0.6}, {"look": [0.8, 0.3]}, {"release": "SAD"},
             {"look": [0.5, 0.5]}]
 
@@ -70,7 +73,7 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
         # every robot up (idle) before the show starts, so all follow from show time 0
         wait_for(lambda: all((traces / f"{n}.csv").exists() for n in names), 180, "the robots to start")
         conductor = animotion(["show", str(band), "--scene", "band", "--name", "band", "--start", "1",
-                               "--duration", f"{seconds + 12:g}"], env, work / f"conductor-{rate:g}.log")
+                               "--duration", f"{seconds + REJOIN_WAIT + 10:g}"], env, work / f"conductor-{rate:g}.log")
         procs.append(conductor)
         wait_for(lambda: all(sending_since(Path(sent_path(traces / f"{n}.csv")), t0) for n in names), 120,
                  "every robot to follow")
@@ -89,14 +92,17 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
         procs.append(animotion(["run", str(pet), "--join", "r1@band", "--rate", f"{rate:g}", "--duration", "600"], env2,
                                work / f"r1-restart-{rate:g}.log"))
         sent2 = Path(sent_path(traces2 / "r1.csv"))
-        wait_for(lambda: sending_since(sent2, exec_at), 60, "r1 to rejoin")
-        time.sleep(1.0)
-        first = read_sent(sent2)
-        k1 = min(first)
-        rejoin = first[k1] - exec_at
-        ref0 = read_sent(sent_path(traces / "r0.csv"), after=exec_at)
-        phase = abs(first[k1] - ref0[k1]) if k1 in ref0 else float("nan")
-        conductor.wait(seconds + 120)
+        try:  # on an overloaded machine a restart can take longer than the show has left: say so, keep the rest
+            wait_for(lambda: sending_since(sent2, exec_at), REJOIN_WAIT, "r1 to rejoin")
+        except TimeoutError:
+            rejoin = float("inf")
+        else:
+            time.sleep(1.0)
+            first = read_sent(sent2)
+            k1 = min(first)
+            rejoin = first[k1] - exec_at
+            ref0 = read_sent(sent_path(traces / "r0.csv"), after=exec_at)
+            phase = abs(first[k1] - ref0[k1]) if k1 in ref0 else float("nan")
     finally:
         stop(procs)
     tr = [read_trace(traces / f"{n}.csv") for n in names]
@@ -116,13 +122,77 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
             "rejoin": rejoin, "rejoin_phase": phase, "since_follow": followed_at - t0}
 
 
+def motor_loops(n: int, rate: float, seconds: float, work: Path, prepare: bool) -> dict:
+    """n aligned motor processes (sim driver) on one grid, fed by this process as a show robot
+    feeds its own (FEED periods ahead): the spread of their writes, without DDS or frame loops."""
+    from animotion.runtime.motor.process import MotorProcess
+    from animotion.runtime.motor.rig import default_rig
+    from animotion.show.robot import FEED
+    from animotion.show.trace import percentiles, read_sent, wire_skew
+
+    from emulators.plans import pet_plan
+
+    rig = default_rig(pet_plan())
+    rest = np.array([d.rest for d in rig.dofs])
+    logs = [work / f"loop{i}-{rate:g}-{int(prepare)}.sent.csv" for i in range(n)]
+    motors = [MotorProcess(rig, rate, aligned=True, send_log=str(p), start_method="fork", prepare=prepare).start() for p in logs]
+    period = 1.0 / rate
+    grid = time.monotonic() + 0.5
+    cpu0 = [_cpu(m.proc.pid) for m in motors]
+    for k in range(int(seconds * rate)):
+        while (rem := grid + (k - FEED) * period - time.monotonic()) > 0:
+            time.sleep(rem)
+        frame = rest + 0.1 * np.sin(0.1 * k)
+        for m in motors:
+            m.align(grid)
+            m.send(frame, float(k))
+    cpu = [_cpu(m.proc.pid) - c for m, c in zip(motors, cpu0)]
+    for m in motors:
+        m.stop()
+    sent = [read_sent(p) for p in logs]
+    after = np.concatenate([[t - (grid + k * period) for k, t in s.items()] for s in sent])
+    return {"skew": percentiles(wire_skew(sent)), "after": percentiles(after), "cpu": float(np.mean(cpu)) / (seconds + 0.5)}
+
+
+def _cpu(pid: int) -> float:
+    """CPU seconds a process has used (Linux /proc)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def main_loops(n: int, rates: list[float], seconds: float) -> int:
+    print(f"{n} aligned motor loops (sim driver) on one grid, no DDS; {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.1f} at the start; baseline: the same loops doing all their work at the instant")
+    ms = lambda p: "p50 {:.3f} p99 {:.3f} max {:.3f} ms".format(*(x * 1e3 for x in p))  # noqa: E731
+    with tempfile.TemporaryDirectory(prefix="animotion-loops-") as tmp:
+        for rate in rates:
+            runs = {False: [], True: []}
+            for prepare in (False, True, False, True):  # taking turns: the machine's load drifts
+                runs[prepare].append(motor_loops(n, rate, seconds, Path(tmp), prepare))
+            for prepare in (False, True):
+                r = runs[prepare]
+                best = min(r, key=lambda x: x["skew"][0])
+                each = ", ".join(f"{x['skew'][0] * 1e3:.3f}" for x in r)
+                label = "prepared ahead" if prepare else "baseline"
+                print(f"{rate:5g} Hz {label:14s}  skew {ms(best['skew'])} (p50 of the {len(r)} runs: {each} ms; goal p50 <= 1 ms);"
+                      f" write after its instant p50 {best['after'][0] * 1e3:.3f} ms; CPU {np.mean([x['cpu'] for x in r]) * 100:.1f} % a loop")
+            b, a = (min(x["skew"][0] for x in runs[p]) for p in (False, True))
+            print(f"         skew p50 prepared / baseline: {a / b:.2f}")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a 3 s stretch of show per rate")
     ap.add_argument("--robots", type=int, default=10)
     ap.add_argument("--rates", default="30,100", help="comma-separated frame rates")
     ap.add_argument("--keep", metavar="DIR", help="work in DIR and keep the logs and traces (default: a temporary one)")
+    ap.add_argument("--loops", type=int, metavar="N", help="only N aligned motor loops on one grid (no DDS): prepared vs at the instant")
     args = ap.parse_args()
+    if args.loops:
+        return main_loops(args.loops, [float(r) for r in args.rates.split(",")], 3.0 if args.quick else 5.0)
     try:
         import cyclonedds  # noqa: F401
     except ImportError:
@@ -130,10 +200,15 @@ def main() -> int:
         return 0
     from animotion.show import LEAD
     from animotion.show.dds import loopback_config
+    from animotion.show.robot import FEED
 
     from showkit import build_plans
 
     os.environ["CYCLONEDDS_URI"] = loopback_config()  # this process's own participant (the live commands) too
+    # robots start from bytecode, as an installed package's do: under PYTHONDONTWRITEBYTECODE (set here
+    # in CI) each would compile the project's sources at every start (~0.1 s of CPU quiet, part of a rejoin)
+    for folder in ("animotion", "dsl", "compiler", "runtime", "grammar", "library", "codegen"):
+        compileall.compile_dir(ROOT / folder, quiet=1)
     seconds = 3.0 if args.quick else 6.0
     print(f"{args.robots} robots (sim driver, own motor processes), {seconds:g} s of show per rate; "
           f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
@@ -147,13 +222,16 @@ def main() -> int:
             ms = lambda p: "p50 {:.3f} p99 {:.3f} max {:.3f} ms".format(*(x * 1e3 for x in p))  # noqa: E731
             print(f"{rate:5g} Hz: {r['frames']} common frames, identical frames: {r['identical']} (goal: True)")
             print(f"         skew at the driver  {ms(r['wire'])}  (goal p50 <= 1 ms; {r['wire_n']} frames)")
-            print(f"         hand-over skew      {ms(r['handover'])}  (frame loops, {1e3 / rate * 0.5:.1f} ms ahead)")
+            print(f"         hand-over skew      {ms(r['handover'])}  (frame loops, {1e3 / rate * FEED:.1f} ms ahead)")
             print(f"         hand-over lateness  {ms(r['late'])}")
             print(f"         live commands {r['commands']} (robot x command), late {r['late_commands']} (goal 0) "
                   f"with lead {LEAD * 1e3:.0f} ms: arrival margin min {r['margin_min'] * 1e3:.1f} ms, "
                   f"p50 {r['margin_p50'] * 1e3:.1f} ms")
-            print(f"         rejoin after kill -9   {r['rejoin']:.3f} s from exec to its first show frame at the driver"
-                  f" (goal <= 1 s); that frame's skew vs r0 {r['rejoin_phase'] * 1e3:.3f} ms")
+            if np.isfinite(r["rejoin"]):
+                print(f"         rejoin after kill -9   {r['rejoin']:.3f} s from exec to its first show frame at the driver"
+                      f" (goal <= 1 s); that frame's skew vs r0 {r['rejoin_phase'] * 1e3:.3f} ms")
+            else:
+                print(f"         rejoin after kill -9   none within {REJOIN_WAIT:g} s (goal <= 1 s)")
             ok = ok and r["identical"]
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
     return 0 if ok else 1
