@@ -9,9 +9,11 @@ Columns and lines are 1-based, as in gcc and ruff. ``end_col`` is exclusive.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Iterable, Mapping, Sequence
+
+from animotion.records import Record
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,11 +188,15 @@ class DriverCommunicationError(DriverError):
     """The device answered with something we could not understand, or the port failed."""
 
 
-@dataclass
-class DiagnosticBag:
+class DiagnosticBag(Record):
     """Collects diagnostics while a pass runs, so one run reports every problem."""
 
-    items: list[Diagnostic] = field(default_factory=list)
+    _fields = ("items",)
+    items: list[Diagnostic]
+
+    def __init__(self, items: list[Diagnostic] | None = None):
+        # a field not given starts empty, a fresh one each (the dataclass's default factories)
+        self.items = [] if items is None else items
 
     def add(self, d: Diagnostic) -> None:
         self.items.append(d)

@@ -7,10 +7,9 @@ the results for `lower.py`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 from animotion.diagnostics import DiagnosticBag, Related, Span
 from animotion.dsl import ast
+from animotion.records import Record
 from animotion.runtime import bounds
 
 from .expressions import ExprCompiler, Node, render
@@ -28,19 +27,31 @@ def dof_limits(dof: ast.Dof) -> tuple[float, float]:
     return KIND_RANGE[dof.kind]
 
 
-@dataclass
-class LoweredMap:
+class LoweredMap(Record):
+    _fields = ("dof", "low", "high", "func", "texts")
     dof: int
     low: Node
     high: Node
     func: Node
     texts: tuple[str, str, str]
 
+    def __init__(self, dof: int, low: Node, high: Node, func: Node, texts: tuple[str, str, str]):
+        self.dof = dof
+        self.low = low
+        self.high = high
+        self.func = func
+        self.texts = texts
 
-@dataclass
-class Checked:
+
+class Checked(Record):
+    _fields = ("exprs", "maps")
     exprs: ExprCompiler
-    maps: dict[str, list[LoweredMap]] = field(default_factory=dict)  # action name -> its tuples
+    maps: dict[str, list[LoweredMap]]  # action name -> its tuples
+
+    def __init__(self, exprs: ExprCompiler, maps: dict[str, list[LoweredMap]] | None = None):
+        # a field not given starts empty, a fresh one each (the dataclass's default factories)
+        self.exprs = exprs
+        self.maps = {} if maps is None else maps
 
 
 def _fmt(x: float) -> str:

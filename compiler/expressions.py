@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from animotion.diagnostics import DiagnosticBag, Related, Span
 from animotion.dsl import ast
+from animotion.records import Record
 from animotion.runtime import bounds
 from animotion.runtime.keyframes import Curve, fit
 from animotion.runtime.ops import CALLABLE, OP_INDEX, OPS, PERIODIC
@@ -52,27 +52,62 @@ class Node:
         return f"{self.op}[{self.imm}]({inner})" if self.imm is not None else f"{self.op}({inner})"
 
 
-@dataclass
-class TriggerSite:
+class TriggerSite(Record):
     """One `trigger(...)` written in the source (shared by every use of its function)."""
 
+    _fields = ("span", "ordinal", "shape", "shape_text", "rate", "gap", "length", "seed", "depth")
     span: Span
     ordinal: int  # 1-based, in source order: the default seed
-    shape: Node | None = None
-    shape_text: str = ""
-    rate: float = 1.0
-    gap: float = 0.0
-    length: float = 1.0
-    seed: int = 0
-    depth: int = 1  # 1 + how deep the triggers inside its shape nest
+    shape: Node | None
+    shape_text: str
+    rate: float
+    gap: float
+    length: float
+    seed: int
+    depth: int  # 1 + how deep the triggers inside its shape nest
+
+    def __init__(
+        self,
+        span: Span,
+        ordinal: int,
+        shape: Node | None = None,
+        shape_text: str = "",
+        rate: float = 1.0,
+        gap: float = 0.0,
+        length: float = 1.0,
+        seed: int = 0,
+        depth: int = 1,
+    ):
+        self.span = span
+        self.ordinal = ordinal
+        self.shape = shape
+        self.shape_text = shape_text
+        self.rate = rate
+        self.gap = gap
+        self.length = length
+        self.seed = seed
+        self.depth = depth
 
 
-@dataclass
-class InputTable:
-    names: list[str] = field(default_factory=list)
-    default: list[float] = field(default_factory=list)
-    follow: list[float] = field(default_factory=list)
-    source: list[int] = field(default_factory=list)
+class InputTable(Record):
+    _fields = ("names", "default", "follow", "source")
+    names: list[str]
+    default: list[float]
+    follow: list[float]
+    source: list[int]
+
+    def __init__(
+        self,
+        names: list[str] | None = None,
+        default: list[float] | None = None,
+        follow: list[float] | None = None,
+        source: list[int] | None = None,
+    ):
+        # a field not given starts empty, a fresh one each (the dataclass's default factories)
+        self.names = [] if names is None else names
+        self.default = [] if default is None else default
+        self.follow = [] if follow is None else follow
+        self.source = [] if source is None else source
 
     def add(self, name: str, default: float, follow: float, source: int = -1) -> int:
         self.names.append(name)
@@ -499,19 +534,42 @@ class ExprCompiler:
         return ok
 
 
-@dataclass
-class ProgramTable:
+class ProgramTable(Record):
     """The plan's code, constant pool and program table, deduplicated by content."""
 
-    rows: list[tuple[int, int, int, int, int]] = field(default_factory=list)
-    consts: list[float] = field(default_factory=list)
-    start: list[int] = field(default_factory=list)
-    length: list[int] = field(default_factory=list)
-    nreg: list[int] = field(default_factory=list)
-    out: list[int] = field(default_factory=list)
-    text: list[str] = field(default_factory=list)
-    _const_index: dict[str, int] = field(default_factory=dict)
-    _by_content: dict[tuple, int] = field(default_factory=dict)
+    _fields = ("rows", "consts", "start", "length", "nreg", "out", "text", "_const_index", "_by_content")
+    rows: list[tuple[int, int, int, int, int]]
+    consts: list[float]
+    start: list[int]
+    length: list[int]
+    nreg: list[int]
+    out: list[int]
+    text: list[str]
+    _const_index: dict[str, int]
+    _by_content: dict[tuple, int]
+
+    def __init__(
+        self,
+        rows: list[tuple[int, int, int, int, int]] | None = None,
+        consts: list[float] | None = None,
+        start: list[int] | None = None,
+        length: list[int] | None = None,
+        nreg: list[int] | None = None,
+        out: list[int] | None = None,
+        text: list[str] | None = None,
+        _const_index: dict[str, int] | None = None,
+        _by_content: dict[tuple, int] | None = None,
+    ):
+        # a field not given starts empty, a fresh one each (the dataclass's default factories)
+        self.rows = [] if rows is None else rows
+        self.consts = [] if consts is None else consts
+        self.start = [] if start is None else start
+        self.length = [] if length is None else length
+        self.nreg = [] if nreg is None else nreg
+        self.out = [] if out is None else out
+        self.text = [] if text is None else text
+        self._const_index = {} if _const_index is None else _const_index
+        self._by_content = {} if _by_content is None else _by_content
 
     def _const(self, imm: str) -> int:
         if imm not in self._const_index:

@@ -8,12 +8,12 @@ reported at the import that closes it.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 from animotion.diagnostics import Diagnostic, DiagnosticBag, Span
 from animotion.dsl import ast, decode, parse
+from animotion.records import Record
 
 
 def default_library_dir() -> Path:
@@ -22,11 +22,22 @@ def default_library_dir() -> Path:
     return folder()
 
 
-@dataclass
-class Loaded:
-    modules: list[ast.Module] = field(default_factory=list)  # imports before importers
-    sources: dict[str, str] = field(default_factory=dict)
-    diagnostics: DiagnosticBag = field(default_factory=DiagnosticBag)
+class Loaded(Record):
+    _fields = ("modules", "sources", "diagnostics")
+    modules: list[ast.Module]  # imports before importers
+    sources: dict[str, str]
+    diagnostics: DiagnosticBag
+
+    def __init__(
+        self,
+        modules: list[ast.Module] | None = None,
+        sources: dict[str, str] | None = None,
+        diagnostics: DiagnosticBag | None = None,
+    ):
+        # a field not given starts empty, a fresh one each (the dataclass's default factories)
+        self.modules = [] if modules is None else modules
+        self.sources = {} if sources is None else sources
+        self.diagnostics = DiagnosticBag() if diagnostics is None else diagnostics
 
 
 def read_text(path: str, span: Span, code: str, what: str) -> tuple[str | None, list[Diagnostic]]:

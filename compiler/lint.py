@@ -16,31 +16,43 @@ from __future__ import annotations
 import importlib
 import pkgutil
 import re
-from dataclasses import dataclass
 from functools import cache, lru_cache
 from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
 from animotion.diagnostics import Diagnostic, Span, source_lines, warning
+from animotion.records import Frozen, _set
 
 from .model import Model
 
 
-@dataclass(frozen=True)
-class LintContext:
+class LintContext(Frozen):
+    __slots__ = ("sources", "main_path", "rig", "plan")
     sources: Mapping[str, str]
     main_path: str
-    rig: object | None = None  # `lint --rig`: the rig file's path, or a loaded Rig (W410 reads its max_speed)
-    plan: object | None = None  # the lowered Plan when the program has no errors (W411 measures it)
+    rig: object | None  # `lint --rig`: the rig file's path, or a loaded Rig (W410 reads its max_speed)
+    plan: object | None  # the lowered Plan when the program has no errors (W411 measures it)
+
+    def __init__(self, sources: Mapping[str, str], main_path: str, rig: object | None = None, plan: object | None = None):
+        _set(self, "sources", sources)
+        _set(self, "main_path", main_path)
+        _set(self, "rig", rig)
+        _set(self, "plan", plan)
 
 
-@dataclass(frozen=True)
-class Rule:
+class Rule(Frozen):
+    __slots__ = ("code", "name", "summary", "check")
     code: str
     name: str
     summary: str
     check: Callable[[Model, LintContext], Iterable[Diagnostic]]
+
+    def __init__(self, code: str, name: str, summary: str, check: Callable[[Model, LintContext], Iterable[Diagnostic]]):
+        _set(self, "code", code)
+        _set(self, "name", name)
+        _set(self, "summary", summary)
+        _set(self, "check", check)
 
 
 REGISTRY: dict[str, Rule] = {}

@@ -11,10 +11,10 @@ their inputs in practice, so the extremes lie there).
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
 
 import numpy as np
 
+from animotion.records import Frozen, _set
 from animotion.runtime.commands import BUILTIN_RANGES
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.ops import OPS
@@ -33,14 +33,20 @@ _INPUT_KIND = {i for i, op in enumerate(OPS) if op.kind == "input"}
 _TRIGGER = next(i for i, op in enumerate(OPS) if op.name == "trigger")
 
 
-@dataclass(frozen=True)
-class Reach:
+class Reach(Frozen):
     """The lowest and highest value measured, and the input values that give them."""
 
+    __slots__ = ("low", "high", "at_low", "at_high")
     low: float
     high: float
     at_low: dict[str, float]
     at_high: dict[str, float]
+
+    def __init__(self, low: float, high: float, at_low: dict[str, float], at_high: dict[str, float]):
+        _set(self, "low", low)
+        _set(self, "high", high)
+        _set(self, "at_low", at_low)
+        _set(self, "at_high", at_high)
 
 
 def source_channel(plan: Plan, channel: int) -> int:

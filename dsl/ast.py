@@ -11,41 +11,8 @@ from __future__ import annotations
 from typing import Union
 
 from animotion.diagnostics import Span
-
-_set = object.__setattr__  # how the frozen nodes set their fields, once, in __init__
-
-
-class Node:
-    """What the frozen dataclasses gave, at a fraction of their import cost (29 classes of
-    generated code at every start): fields in `__slots__`, equality and hash by value,
-    a dataclass-style repr, pattern matching, pickling, and no assignment after __init__."""
-
-    __slots__ = ()
-
-    def __init_subclass__(cls) -> None:
-        cls.__match_args__ = cls.__slots__
-
-    def _values(self) -> tuple:
-        return tuple(getattr(self, f) for f in self.__slots__)
-
-    def __eq__(self, other: object) -> bool:
-        if other.__class__ is not self.__class__:
-            return NotImplemented
-        return self._values() == other._values()  # type: ignore[attr-defined]
-
-    def __hash__(self) -> int:
-        return hash(self._values())
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({', '.join(f'{f}={getattr(self, f)!r}' for f in self.__slots__)})"
-
-    def __setattr__(self, name: str, value: object) -> None:
-        raise AttributeError(f"cannot assign to field {name!r} of a frozen {type(self).__name__}")
-
-    __delattr__ = __setattr__  # type: ignore[assignment]
-
-    def __reduce__(self):
-        return type(self), self._values()
+from animotion.records import Frozen as Node  # the frozen nodes' base: value equality, as frozen dataclasses
+from animotion.records import _set
 
 
 class Name(Node):

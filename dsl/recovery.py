@@ -8,7 +8,8 @@ AST of every good one (which the compiler then checks too).
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+
+from animotion.records import Frozen, _set
 
 from .messages import RENAMED_STATEMENTS, STATEMENT_KEYWORDS
 
@@ -35,10 +36,14 @@ def statement_name(text: str) -> tuple[str, str] | None:
     return keyword, " ".join(name.split())
 
 
-@dataclass(frozen=True, slots=True)
-class Chunk:
+class Chunk(Frozen):
+    __slots__ = ("text", "line_offset")
     text: str
     line_offset: int  # lines before the chunk: add to the chunk's line numbers
+
+    def __init__(self, text: str, line_offset: int):
+        _set(self, "text", text)
+        _set(self, "line_offset", line_offset)
 
 
 def split_statements(text: str) -> list[Chunk]:

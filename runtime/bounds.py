@@ -14,9 +14,10 @@ of motion.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
+
+from animotion.records import Frozen, _set
 
 # ---------------------------------------------------------------- the numbers
 MIN_DURATION = 1e-3  # s: rise, fall, follow, a trigger's length (one 1 kHz frame)
@@ -50,14 +51,20 @@ MAX_KEYS = 1_000_000  # keyframes of all curves of a plan together
 MAX_CURVE_SETS = 200_000
 
 
-@dataclass(frozen=True, slots=True)
-class Bound:
+class Bound(Frozen):
     """A closed interval [lo, hi] (or (lo, hi] with `open_lo`) of finite numbers."""
 
+    __slots__ = ("lo", "hi", "unit", "open_lo")
     lo: float
     hi: float
-    unit: str = ""
-    open_lo: bool = False
+    unit: str
+    open_lo: bool
+
+    def __init__(self, lo: float, hi: float, unit: str = "", open_lo: bool = False):
+        _set(self, "lo", lo)
+        _set(self, "hi", hi)
+        _set(self, "unit", unit)
+        _set(self, "open_lo", open_lo)
 
     def contains(self, x: float) -> bool:
         x = float(x)

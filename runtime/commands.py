@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from animotion.diagnostics import CommandError
+from animotion.records import Frozen, _set
 
 if TYPE_CHECKING:
     from .plan import Plan
@@ -30,71 +30,100 @@ BUILTIN_INPUTS = {  # name: (default, follow seconds)
 BUILTIN_RANGES = {**{n: (0.0, 1.0) for n in GAZE}, **{n: (-1.0, 1.0) for n in MOBILITY}}  # the values they take
 
 
-@dataclass(frozen=True, slots=True)
-class Select:
+class Select(Frozen):
     """Raise a behaviour to `level`; in a group, lower the group's others to 0."""
 
+    __slots__ = ("behaviour", "level")
     behaviour: str
-    level: float = 1.0
+    level: float
+
+    def __init__(self, behaviour: str, level: float = 1.0):
+        _set(self, "behaviour", behaviour)
+        _set(self, "level", level)
 
 
-@dataclass(frozen=True, slots=True)
-class Release:
+class Release(Frozen):
     """Lower a behaviour to 0."""
 
+    __slots__ = ("behaviour",)
     behaviour: str
 
+    def __init__(self, behaviour: str):
+        _set(self, "behaviour", behaviour)
 
-@dataclass(frozen=True, slots=True)
-class SetInput:
+
+class SetInput(Frozen):
+    __slots__ = ("name", "value")
     name: str
     value: float
 
+    def __init__(self, name: str, value: float):
+        _set(self, "name", name)
+        _set(self, "value", value)
 
-@dataclass(frozen=True, slots=True)
-class Look:
+
+class Look(Frozen):
     """Gaze target (gaze.x, gaze.y), each in [0, 1]."""
 
+    __slots__ = ("x", "y")
     x: float
     y: float
 
+    def __init__(self, x: float, y: float):
+        _set(self, "x", x)
+        _set(self, "y", y)
 
-@dataclass(frozen=True, slots=True)
-class Drive:
+
+class Drive(Frozen):
     """Mobility (drive.forward, drive.turn), each in [-1, 1]."""
 
+    __slots__ = ("forward", "turn")
     forward: float
     turn: float
 
+    def __init__(self, forward: float, turn: float):
+        _set(self, "forward", forward)
+        _set(self, "turn", turn)
 
-@dataclass(frozen=True, slots=True)
-class Stop:
+
+class Stop(Frozen):
     """Stop driving: drive.forward and drive.turn to 0."""
 
+    __slots__ = ()
 
-@dataclass(frozen=True, slots=True)
-class Tempo:
+
+class Tempo(Frozen):
     """Set an action's tempo multiplier (on top of its declared tempo)."""
 
+    __slots__ = ("action", "value")
     action: str
     value: float
 
+    def __init__(self, action: str, value: float):
+        _set(self, "action", action)
+        _set(self, "value", value)
 
-@dataclass(frozen=True, slots=True)
-class Rest:
+
+class Rest(Frozen):
     """Lower every behaviour: the robot eases to its rest pose."""
 
+    __slots__ = ()
 
-@dataclass(frozen=True, slots=True)
-class Reset:
+
+class Reset(Frozen):
     """Rest, then select the robot's idle behaviour (if it names one): back to idling."""
 
+    __slots__ = ()
 
-@dataclass(frozen=True, slots=True)
-class SetFilter:
+
+class SetFilter(Frozen):
     """Choose the global filter (None: none)."""
 
+    __slots__ = ("name",)
     name: str | None
+
+    def __init__(self, name: str | None):
+        _set(self, "name", name)
 
 
 Command = Select | Release | SetInput | Look | Drive | Stop | Tempo | Rest | Reset | SetFilter

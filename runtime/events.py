@@ -12,11 +12,11 @@ engine, plan dump, plot and show log all read this table.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import IntEnum
 from typing import TYPE_CHECKING, Callable
 
 from animotion.diagnostics import CommandError
+from animotion.records import Frozen, _set
 
 from . import bounds
 from . import commands as C
@@ -44,18 +44,26 @@ def _expanded(what: str):
     return refuse
 
 
-@dataclass(frozen=True, slots=True)
-class Event:
+class Event(Frozen):
+    __slots__ = ("time", "kind", "target", "a", "b", "derived")
     time: float
     kind: int  # a Kind
-    target: int = -1
-    a: float = 0.0
-    b: float = 0.0
-    derived: bool = False  # fired by a drive, not by a scene or a command
+    target: int
+    a: float
+    b: float
+    derived: bool  # fired by a drive, not by a scene or a command
+
+    def __init__(self, time: float, kind: int, target: int = -1, a: float = 0.0, b: float = 0.0, derived: bool = False):
+        _set(self, "time", time)
+        _set(self, "kind", kind)
+        _set(self, "target", target)
+        _set(self, "a", a)
+        _set(self, "b", b)
+        _set(self, "derived", derived)
 
 
-@dataclass(frozen=True, slots=True)
-class EventSpec:
+class EventSpec(Frozen):
+    __slots__ = ("kind", "name", "target", "none_ok", "bound", "apply", "describe", "label", "command")
     kind: Kind
     name: str
     target: str | None  # the plan name table `target` indexes ("behaviour", "input", ...), None: no target
@@ -65,6 +73,19 @@ class EventSpec:
     describe: Callable[[str, float], str]  # the dump's text, from the target's name and `a`
     label: Callable[[str, float], str]  # a plot's label, from the target's name and `a`
     command: Callable[[str | None, float], C.Command]  # the command it is again
+
+    def __init__(self, kind: Kind, name: str, target: str | None, none_ok: bool, bound: bounds.Bound | None,
+                 apply: Callable[["Dynamics", Event], None], describe: Callable[[str, float], str],
+                 label: Callable[[str, float], str], command: Callable[[str | None, float], C.Command]):
+        _set(self, "kind", kind)
+        _set(self, "name", name)
+        _set(self, "target", target)
+        _set(self, "none_ok", none_ok)
+        _set(self, "bound", bound)
+        _set(self, "apply", apply)
+        _set(self, "describe", describe)
+        _set(self, "label", label)
+        _set(self, "command", command)
 
     @property
     def arity(self) -> int:

@@ -24,16 +24,21 @@ the last row is the constant last value (what holds after the end).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from animotion.records import Frozen, _set
 
-@dataclass(frozen=True)
-class Curve:
+
+class Curve(Frozen):
+    __slots__ = ("knots", "coef", "period")
     knots: np.ndarray  # float64[n], strictly increasing
     coef: np.ndarray  # float64[n, 4]
-    period: float = 0.0  # 0: one-shot; else loops from knots[0] with this period
+    period: float  # 0: one-shot; else loops from knots[0] with this period
+
+    def __init__(self, knots: np.ndarray, coef: np.ndarray, period: float = 0.0):
+        _set(self, "knots", knots)
+        _set(self, "coef", coef)
+        _set(self, "period", period)
 
     def __call__(self, x) -> np.ndarray:
         return evaluate(self.knots, self.coef, self.period, x)

@@ -22,18 +22,25 @@ kind        operands
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from animotion.records import Frozen, _set
 
-@dataclass(frozen=True, slots=True)
-class OpSpec:
+
+class OpSpec(Frozen):
+    __slots__ = ("name", "kind", "fn", "doc")
     name: str
     kind: str
-    fn: Callable | None = None  # for unary/binary/ternary ops: the numpy kernel
-    doc: str = ""
+    fn: Callable | None  # for unary/binary/ternary ops: the numpy kernel
+    doc: str
+
+    def __init__(self, name: str, kind: str, fn: Callable | None = None, doc: str = ""):
+        _set(self, "name", name)
+        _set(self, "kind", kind)
+        _set(self, "fn", fn)
+        _set(self, "doc", doc)
 
 
 def _raised(fn, x):
