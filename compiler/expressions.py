@@ -175,6 +175,16 @@ def declared_triggers(decls) -> Iterator[ast.Trigger]:
                     yield trig
 
 
+def model_triggers(model: Model) -> list[ast.Trigger]:
+    """`declared_triggers(model.decls)`, walked once per model: a compile numbers trigger
+    sites with it and lint's rules ask again (Lowered, W406, W410), each walk visiting every
+    expression of the program. Walked again if `decls` was replaced or grew meanwhile."""
+    cached = model.__dict__.get("_declared_triggers")
+    if cached is None or cached[0] is not model.decls or cached[1] != len(model.decls):
+        cached = model.__dict__["_declared_triggers"] = (model.decls, len(model.decls), list(declared_triggers(model.decls)))
+    return cached[2]
+
+
 def children(e: ast.Expr) -> list[ast.Expr]:
     """The sub-expressions of `e`, left to right."""
     if isinstance(e, ast.Unary):
@@ -252,7 +262,7 @@ class ExprCompiler:
         return self._input_index.get(name)
 
     def _number_sites(self) -> None:
-        for n, trig in enumerate(declared_triggers(self.model.decls), start=1):
+        for n, trig in enumerate(model_triggers(self.model), start=1):
             self.sites[trig.span] = TriggerSite(trig.span, n)
 
     # ------------------------------------------------------------ nodes

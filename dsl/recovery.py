@@ -13,25 +13,26 @@ from animotion.records import Frozen, _set
 
 from .messages import RENAMED_STATEMENTS, STATEMENT_KEYWORDS
 
-_START = re.compile(r"^[ \t]*(?:" + "|".join(STATEMENT_KEYWORDS + ("behavior", *RENAMED_STATEMENTS)) + r")(?![A-Za-z0-9_.])", re.M)
+# Patterns only a file with syntax errors needs: compiled at their first use (re caches them), not at every start
+_START = r"^[ \t]*(?:" + "|".join(STATEMENT_KEYWORDS + ("behavior", *RENAMED_STATEMENTS)) + r")(?![A-Za-z0-9_.])"
 
 
-_HEAD = re.compile(r'[ \t]*(action|behaviour|behavior|function|noise|filter|scene)[ \t]+(?:"([^"\n]*)"|([A-Za-z_][A-Za-z0-9_]*(?:[ \t]+[A-Za-z_][A-Za-z0-9_]*)*))')  # noqa: E501 - one case / one pattern reads best whole
-_KEYWORD_WORD = re.compile(r"[ \t]+(?:tempo|group|rise|fall|filter|seed|gains)\b.*")
+_HEAD = r'[ \t]*(action|behaviour|behavior|function|noise|filter|scene)[ \t]+(?:"([^"\n]*)"|([A-Za-z_][A-Za-z0-9_]*(?:[ \t]+[A-Za-z_][A-Za-z0-9_]*)*))'  # noqa: E501 - one case / one pattern reads best whole
+_KEYWORD_WORD = r"[ \t]+(?:tempo|group|rise|fall|filter|seed|gains)\b.*"
 
 
-_INPUT_HEAD = re.compile(r"[ \t]*input[ \t]+([A-Za-z_][A-Za-z0-9_.]*)")
+_INPUT_HEAD = r"[ \t]*input[ \t]+([A-Za-z_][A-Za-z0-9_.]*)"
 
 
 def statement_name(text: str) -> tuple[str, str] | None:
     """(keyword, name) of a statement that failed to parse, when its head is readable."""
-    m = _INPUT_HEAD.match(text)
+    m = re.match(_INPUT_HEAD, text)
     if m is not None:  # `input mood`: its uses are not unknown functions (the error says inputs are dotted)
         return "input", m.group(1)
-    m = _HEAD.match(text)
+    m = re.match(_HEAD, text)
     if m is None:
         return None
-    name = m.group(2) if m.group(2) is not None else _KEYWORD_WORD.sub("", m.group(3))
+    name = m.group(2) if m.group(2) is not None else re.sub(_KEYWORD_WORD, "", m.group(3))
     keyword = "behaviour" if m.group(1) == "behavior" else m.group(1)
     return keyword, " ".join(name.split())
 
@@ -47,7 +48,7 @@ class Chunk(Frozen):
 
 
 def split_statements(text: str) -> list[Chunk]:
-    starts = [m.start() for m in _START.finditer(text)]
+    starts = [m.start() for m in re.finditer(_START, text, re.M)]
     if not starts or starts[0] != 0:
         starts.insert(0, 0)
     chunks = []

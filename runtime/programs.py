@@ -42,7 +42,8 @@ class Programs:
             for g in range(len(plan.trig_rate))
         ]
         self.curves = [plan.curve(k) for k in range(len(plan.key_start))]  # (knots, coef, period)
-        self.code = [[tuple(int(v) for v in row) for row in plan.program(p)] for p in range(len(plan.prog_start))]
+        rows = [tuple(r) for r in plan.code.tolist()]  # Python ints, converted in one call
+        self.code = [rows[s : s + n] for s, n in zip(plan.prog_start.tolist(), plan.prog_len.tolist())]
         self.out = [int(r) for r in plan.prog_out]
         self.nreg = [int(n) for n in plan.prog_nreg]
         # constant programs: value, else NaN

@@ -19,7 +19,7 @@ from animotion.dsl import ast
 from animotion.runtime import noise as noise_mod
 from animotion.runtime.plan import Plan
 
-from ..expressions import ExprCompiler, children, declared_triggers, walk  # noqa: F401 (children, walk: for the rules)
+from ..expressions import ExprCompiler, children, model_triggers, walk  # noqa: F401 (children, walk: for the rules)
 from ..lower import expression_plan
 from ..model import Model
 from ..reach import Meter
@@ -60,7 +60,7 @@ class Lowered:
                     self._maps[id(m)] = (int(plan.action_low[a, d]), int(plan.action_high[a, d]), int(plan.action_func[a, d]))
         self.plan = plan
         # trigger sites are numbered in source order over every declaration (as the compiler numbers them)
-        self._sites = {trig.span: i for i, trig in enumerate(declared_triggers(model.decls))}
+        self._sites = {trig.span: i for i, trig in enumerate(model_triggers(model))}
         self.meter = Meter(plan)
         self.programs = self.meter.programs
         self._defaults = np.asarray(plan.input_default, dtype=np.float64)
@@ -74,7 +74,7 @@ class Lowered:
             if all(n is not None for n in nodes):
                 at[id(m)] = len(roots)
                 roots.extend((n, "") for n in nodes)
-        for trig in declared_triggers(model.decls):
+        for trig in model_triggers(model):
             exprs.lower(trig)  # every written trigger (one no mapping uses too): its shape program
         plan, index = expression_plan(model, exprs, roots)
         self._maps = {k: (index[r], index[r + 1], index[r + 2]) for k, r in at.items()}

@@ -13,7 +13,7 @@ import numpy as np
 from animotion.diagnostics import SourceError, warning
 from animotion.dsl import ast
 
-from ..expressions import declared_triggers
+from ..expressions import model_triggers
 from ..lint import rule
 from ._support import STEP, Lowered, lowered, window
 
@@ -22,8 +22,8 @@ DRIFT = 0.01  # mean wheel velocity (fraction of top speed) that counts as drift
 
 
 def _triggers(model):
-    """Every trigger written in the main file, each once."""
-    return declared_triggers(d for d in model.decls if model.defined_in_main(d))
+    """Every trigger written in the main file, each once (a node's span is in its declaration's file)."""
+    return [trig for trig in model_triggers(model) if trig.span.path == model.main_path]
 
 
 @rule("W406", "trigger-jump", "a trigger shape that does not end where it starts")
