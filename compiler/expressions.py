@@ -177,12 +177,8 @@ def declared_triggers(decls) -> Iterator[ast.Trigger]:
 
 def model_triggers(model: Model) -> list[ast.Trigger]:
     """`declared_triggers(model.decls)`, walked once per model: a compile numbers trigger
-    sites with it and lint's rules ask again (Lowered, W406, W410), each walk visiting every
-    expression of the program. Walked again if `decls` was replaced or grew meanwhile."""
-    cached = model.__dict__.get("_declared_triggers")
-    if cached is None or cached[0] is not model.decls or cached[1] != len(model.decls):
-        cached = model.__dict__["_declared_triggers"] = (model.decls, len(model.decls), list(declared_triggers(model.decls)))
-    return cached[2]
+    sites with it and lint's rules ask again (Lowered, W406, W410)."""
+    return model.derived("triggers", lambda m: list(declared_triggers(m.decls)))
 
 
 def children(e: ast.Expr) -> list[ast.Expr]:

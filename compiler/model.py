@@ -1,7 +1,7 @@
 """The resolved program (what lint rules see) and the result of a compile."""
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable, TypeVar
 
 from animotion.diagnostics import Diagnostic
 from animotion.dsl import ast
@@ -9,6 +9,8 @@ from animotion.records import Record
 
 if TYPE_CHECKING:
     from animotion.runtime.plan import Plan
+
+T = TypeVar("T")
 
 
 class Model(Record):
@@ -72,6 +74,15 @@ class Model(Record):
         self.filters = {} if filters is None else filters
         self.scenes = {} if scenes is None else scenes
         self.broken = set() if broken is None else broken
+
+    def derived(self, key: str, compute: Callable[[Model], T]) -> T:
+        """`compute(self)`, once per model: what several passes or lint rules derive from the
+        whole program (each a walk over every expression). Computed again if `decls` was
+        replaced or grew meanwhile (a model is complete once `resolve.build_model` returns)."""
+        cached = self.__dict__.get("_derived_" + key)
+        if cached is None or cached[0] is not self.decls or cached[1] != len(self.decls):
+            cached = self.__dict__["_derived_" + key] = (self.decls, len(self.decls), compute(self))
+        return cached[2]
 
     def is_broken(self, name: str, *keywords: str) -> bool:
         return any((k, name) in self.broken for k in keywords)

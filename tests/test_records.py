@@ -96,3 +96,21 @@ def test_mutable_records_compare_by_value_are_unhashable_and_start_with_fresh_ta
     assert (site.rate, site.gap, site.length, site.seed, site.depth, site.shape_text) == (1.0, 0.0, 1.0, 0, 1, "")
     site.seed = 7
     assert site == expressions.TriggerSite(None, 3, seed=7)
+
+
+def test_a_models_derived_values_are_computed_once_and_again_when_decls_change():
+    from animotion.compiler import compile_source
+    from animotion.compiler.expressions import declared_triggers, model_triggers
+
+    src = ("robot r {\n    dof A absolute rest 0.5\n}\n"
+           "function F = trigger(rsin, rate 0.5 /s)\naction X { (A, 0.2, 0.8, F) }\nbehaviour B { [X, 1.0] }\n")
+    m = compile_source(src, "x.act").model
+    calls = []
+    first = m.derived("k", lambda mm: calls.append(1) or len(mm.decls))
+    assert m.derived("k", lambda mm: calls.append(1) or -1) == first and calls == [1]
+    m.decls.append(m.decls[0])  # the model grew: computed again
+    assert m.derived("k", lambda mm: calls.append(1) or len(mm.decls)) == first + 1 and calls == [1, 1]
+    assert model_triggers(m) == list(declared_triggers(m.decls)) and len(model_triggers(m)) == 1
+    fresh = compile_source(src, "x.act").model
+    fresh.decls.append(fresh.decls[0])
+    assert m == fresh  # the cached values are no fields: equality ignores them

@@ -37,7 +37,7 @@ def _reached(model) -> set[str]:
 
 
 def _unused(model, decls, code: str, what: str):
-    reached = _reached(model)
+    reached = model.derived("reached", _reached)  # W402 and W403 both ask
     for name, decl in decls.items():
         if name not in reached and model.defined_in_main(decl):
             yield warning(code, f"{what} `{name}` is not used by any action", decl.name.span)
