@@ -576,6 +576,8 @@ class ProgramTable(Record):
         self.text = [] if text is None else text
         self._const_index = {} if _const_index is None else _const_index
         self._by_content = {} if _by_content is None else _by_content
+        self._by_root: dict[int, tuple[Node, int]] = {}  # id(root) -> (root, index): nodes are interned,
+        # so a root added again (a LOW of 0.2, a shared FUNCTION) is its program again, found without a walk
 
     def _const(self, imm: str) -> int:
         if imm not in self._const_index:
@@ -585,6 +587,14 @@ class ProgramTable(Record):
 
     def add(self, root: Node, text: str) -> int:
         """Emit the program computing `root`; returns its index (an existing one if identical)."""
+        known = self._by_root.get(id(root))
+        if known is not None and known[0] is root:
+            return known[1]
+        p = self._add(root, text)
+        self._by_root[id(root)] = (root, p)
+        return p
+
+    def _add(self, root: Node, text: str) -> int:
         reg: dict[int, int] = {}
         rows: list[tuple[int, int, int, int, int]] = []
         stack = [(root, False)]
