@@ -122,8 +122,8 @@ class Compositor:
         # one row for the whole block, computed once per state.
         memo = self._steady(dyn)
         steady = N > 1 and t[0] >= memo.since
-        act, presence, w, active, kappa = self._weights(dyn, t, memo, steady)
-        if not (steady and memo.lay is not None):  # weights were computed: a stage of their own
+        act, presence, w, active, kappa = yield from self._weights_staged(dyn, t, memo, steady)
+        if not (steady and memo.w is not None and memo.lay is not None):  # weights were computed: a stage of their own
             yield
         # sums kept DOF-major ([D, N]) so each mapping adds into one contiguous row
         num = np.zeros((D, N))
@@ -157,14 +157,17 @@ class Compositor:
             gains = self._gains(dyn, t, act)
         return Frames(x, act, gains)
 
-    def _weights(self, dyn: Dynamics, t: np.ndarray, memo: "_Steady", steady: bool) -> tuple:
+    def _weights_staged(self, dyn: Dynamics, t: np.ndarray, memo: "_Steady", steady: bool) -> Generator[None, None, tuple]:
         """Activations, presences, action weights, active actions and coverage at times t
-        (one row of each for a settled block, kept in `memo`)."""
+        (one row of each for a settled block, kept in `memo`); a pause between the channels
+        and what they weigh (a moving state's are ~0.2 ms together)."""
         if steady and memo.w is not None:
             return memo.act, memo.presence, memo.w, memo.active, memo.kappa
         ts = t[:1] if steady else t
         act = dyn.activations(ts)
         presence = dyn.presences(ts)
+        if not steady:
+            yield
         factor = self.inhibitions.factor(act, dyn.leads(ts))
         if factor is not None:
             act, presence = act * factor, presence * factor
@@ -203,7 +206,7 @@ class Compositor:
         memo = _Steady(dyn)  # not kept: `dyn` may be hypothetical
         t = start + np.arange(n, dtype=np.float64) / rate
         steady = n > 1 and t[0] >= memo.since
-        active = self._weights(dyn, t, memo, steady)[3]
+        active = drain(self._weights_staged(dyn, t, memo, steady))[3]
         if not len(active):
             return None
         return (active, self._clocks(dyn, t, memo, active)[0])

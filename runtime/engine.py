@@ -200,6 +200,7 @@ class Runtime:
         # behaviours left, time); see _foresee
         self._foreseen: tuple | None = None
         self._foreseen_done: set[tuple[bytes, int]] = set()  # (behaviours' targets, behaviour) foreseen
+        self._commanded = False  # a command was filed ahead since the last step (see _took_command)
         self._foresight = True  # off while catching up (`catch_up`): no command comes in the past
         # The filter's look-ahead is causal: it extrapolates the state as it is at frame
         # `_present` (events before that frame's time) and never reads a later event;
@@ -338,7 +339,7 @@ class Runtime:
                 # block's motion, the next block of frames, a plan a command may need
                 if not busy and self._computed + stream.heavy == heavy:
                     busy = self._coarse.prefetch()
-                if not busy and self._computed + stream.heavy == heavy:
+                if not busy and self._computed + stream.heavy == heavy and not self._took_command():
                     busy = self._compute_ahead(n, t0)
                 if not busy and self._computed + stream.heavy == heavy and self._foresight:  # nothing else: a plan a command may need
                     self._foresee(n)
@@ -349,7 +350,7 @@ class Runtime:
             if fr is None or not 0 <= i < len(fr.x):  # (inline: this is all an unfiltered step does)
                 fr = self._ahead(n)
                 i = n - self._block_start
-            elif self.lead_frames:  # a quiet frame: the next block, in stages
+            elif self.lead_frames and not self._took_command():  # a quiet frame: the next block, in stages
                 self._compute_ahead(n, time.perf_counter())
             y = fr.x[i]  # a row of a block never read again: the caller's
         self.time = n / self.rate
@@ -503,6 +504,12 @@ class Runtime:
         self._epoch += 1
         self._span = min(64, self.block)
 
+    def _took_command(self) -> bool:
+        """This step follows a command filed ahead (its frame already paid for filing it):
+        its block's stages start in the next frame, which has lead_frames - 2 more after it."""
+        took, self._commanded = self._commanded, False
+        return took
+
     def _command_ahead(self, events: list[Event], first: int) -> None:
         """Events that no frame before `first` sees (a later frame than the next): frames
         computed ahead before it stay, the rest are computed again; the filter's
@@ -521,6 +528,7 @@ class Runtime:
                 self._block_c, self._block_w = self._block_c[:keep], (w[:keep], nodes[:keep])
         self._next_block = self._staged = self._foreseen = None
         self._pending = None  # it may come first
+        self._commanded = True
         self._span = min(64, self.block)
 
     def prime(self) -> None:

@@ -213,6 +213,7 @@ class FilterStream:
         self._built = False
         self._prefetched: int | None = None  # the far frame prefetch() last asked for
         self._prefetching: tuple[int, Staged] | None = None  # (that frame, its staged fetch) under way
+        self._buffers: tuple[np.ndarray, list[np.ndarray]] | None = None  # see _rebuild_buffers
         m, n = self.block, bank.n_levels
         # While the current block starts at frame a, G_k is known for frames < a + lead[k]:
         # level 7 just covers the block, each lower level is its kernel's width and one
@@ -579,8 +580,11 @@ class FilterStream:
             return True
         if not d.levels:  # the window: the kept past, then the new source (an item of its own)
             h, f = self.bank.lookahead, d.deadline
-            d.levels = [np.concatenate([self._ring_source(f - 1 - h, d.lo), *d.xs])]
-            d.cascade = self.bank.iter_levels(d.levels[0])
+            parts = [self._ring_source(f - 1 - h, d.lo), *d.xs]
+            rows = sum(len(x) for x in parts)
+            window, scratch = self._rebuild_buffers(rows, parts[0].shape[1:])
+            d.levels = [np.concatenate(parts, out=window[:rows])]
+            d.cascade = self.bank.iter_levels(d.levels[0], scratch)
             self._place(d.ring, f, 0, d.levels[0])
             return True
         if len(d.levels) > self.bank.n_levels:
@@ -591,6 +595,16 @@ class FilterStream:
                 self._place(d.ring, d.deadline, len(d.levels), nxt)
                 d.levels.append(nxt)
         return True
+
+    def _rebuild_buffers(self, rows: int, shape: tuple[int, ...]) -> tuple[np.ndarray, list[np.ndarray]]:
+        """A deferred rebuild's window and cascade buffers, kept from one rebuild to the next:
+        ~2 MB a rebuild, fresh memory each time, was page faults worth ~0.3 ms of a frame per
+        level.  One rebuild at a time uses them, until its switch installs (copies) its levels."""
+        bufs = self._buffers
+        if bufs is None or len(bufs[0]) < rows or bufs[0].shape[1:] != shape:
+            rows = max(rows, 0 if bufs is None else len(bufs[0])) + 256  # room for a longer window next time
+            bufs = self._buffers = (np.zeros((rows,) + shape), [np.zeros((rows,) + shape) for _ in range(self.bank.n_levels + 1)])
+        return bufs
 
     def _finish(self) -> None:
         """A deferred change's switch, at its frame: the rest of its work, then the blend."""
