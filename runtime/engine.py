@@ -483,7 +483,11 @@ class Runtime:
 
     def command_at(self, cmd: C.Command, time: float) -> None:
         """Apply a command that takes effect at `time` (seconds on this runtime's clock,
-        past or future): a lockstep show's commands carry the show time they act at."""
+        past or future): a lockstep show's commands carry the show time they act at.
+        A time that is not a finite number is refused (CommandError): a show's log comes
+        over the network."""
+        if not math.isfinite(float(time)):
+            raise CommandError(f"a command's time must be a finite number of seconds, not {time}")
         events = self._resolve(cmd, float(time))
         for listener in self.listeners:
             listener(events)

@@ -152,3 +152,18 @@ def test_a_live_session_freezes_its_heap_out_of_the_collectors_reach():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     before, frozen, left = map(int, out)
     assert before > 10_000 and frozen >= 0.9 * before and left < 0.01 * before, out
+
+
+@pytest.mark.parametrize("when", [float("nan"), float("inf"), -float("inf")])
+def test_a_command_at_a_time_that_is_no_number_is_refused_and_the_run_goes_on(pet, when):
+    """A show's log arrives over the network: a NaN or infinite show time is a clear
+    CommandError (the robot skips that entry, animotion/show/log.py), not a crash."""
+    from animotion.diagnostics import CommandError
+
+    rt = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+    for _ in range(50):
+        rt.step()
+    with pytest.raises(CommandError, match="finite"):
+        rt.command_at(C.Select("HAPPY"), when)
+    frames = np.array([rt.step() for _ in range(200)])
+    assert np.isfinite(frames).all()
