@@ -200,7 +200,7 @@ class Runtime:
         # behaviours left, time); see _foresee
         self._foreseen: tuple | None = None
         self._foreseen_done: set[tuple[bytes, int]] = set()  # (behaviours' targets, behaviour) foreseen
-        self._commanded = False  # a command was filed ahead since the last step (see _took_command)
+        self._commanded = False  # a command was filed ahead since the last step (see step)
         self._foresight = True  # off while catching up (`catch_up`): no command comes in the past
         # The filter's look-ahead is causal: it extrapolates the state as it is at frame
         # `_present` (events before that frame's time) and never reads a later event;
@@ -208,7 +208,7 @@ class Runtime:
         self._present = 0
         self._pending: float | None = None
         self._epoch = 0  # counts the changes of the present (commands, entries): a staged fetch's validity
-        self._computed = 0  # calls of compute_at (a step that made one does no rebuild slice)
+        self._computed = 0  # evaluations begun (compute_staged): a step that began one does no optional work
         # called with the events each live command resolves to (a recorder: runtime/recorder.py)
         self.listeners: list[Callable[[list[Event]], None]] = []
         #: a live command (`command`) acts this many frames after the last frame returned
@@ -227,6 +227,12 @@ class Runtime:
             else:
                 self._bank = FilterBank(self.rate)
                 self._stream = FilterStream(self._bank, self._source_x, self._source_gains, mask=mask, block=STREAM_BLOCK)
+
+    @property
+    def _blocks_ahead(self) -> bool:
+        """Frames are computed ahead in blocks (`_ahead`): unfiltered plans, and the bands on
+        the coarse grid; below COARSE_FROM Hz a filtered plan's frames come from its stream."""
+        return self._stream is None or self._coarse is not None
 
     # ------------------------------------------------------------ computing frames
     def compute(self, start: int, stop: int, out: np.ndarray | None = None, before: float | None = None) -> Frames:
@@ -318,6 +324,9 @@ class Runtime:
         if dt is not None and abs(dt - self.period) > 1e-9 * self.period:
             raise ValueError(f"this runtime steps at {self.rate:g} Hz (dt = {self.period:g} s); make one with rate = 1 / dt")
         n = self.frame
+        # a command filed ahead since the last step: this frame paid for filing it, so its
+        # block's stages start in the next one (lead_frames - 2 more follow)
+        commanded, self._commanded = self._commanded, False
         if self._stream is not None:
             if self._pending is None:
                 self._pending = self.timeline.first_event_from(self._cutoff(self._present))
@@ -339,7 +348,7 @@ class Runtime:
                 # block's motion, the next block of frames, a plan a command may need
                 if not busy and self._computed + stream.heavy == heavy:
                     busy = self._coarse.prefetch()
-                if not busy and self._computed + stream.heavy == heavy and not self._took_command():
+                if not busy and self._computed + stream.heavy == heavy and not commanded:
                     busy = self._compute_ahead(n, t0)
                 if not busy and self._computed + stream.heavy == heavy and self._foresight:  # nothing else: a plan a command may need
                     self._foresee(n)
@@ -350,7 +359,7 @@ class Runtime:
             if fr is None or not 0 <= i < len(fr.x):  # (inline: this is all an unfiltered step does)
                 fr = self._ahead(n)
                 i = n - self._block_start
-            elif self.lead_frames and not self._took_command():  # a quiet frame: the next block, in stages
+            elif self.lead_frames and not commanded:  # a quiet frame: the next block, in stages
                 self._compute_ahead(n, time.perf_counter())
             y = fr.x[i]  # a row of a block never read again: the caller's
         self.time = n / self.rate
@@ -492,7 +501,7 @@ class Runtime:
         for listener in self.listeners:
             listener(events)
         first = seen_from(float(time), self.rate)
-        if (self._coarse is not None or self._stream is None) and first > self.frame and self._block_fr is not None:
+        if self._blocks_ahead and first > self.frame and self._block_fr is not None:
             self._command_ahead(events, first)
             return
         if self._coarse is not None:  # before the source changes; an event not yet entered enters too
@@ -507,12 +516,6 @@ class Runtime:
         self._present, self._pending = self.frame, None
         self._epoch += 1
         self._span = min(64, self.block)
-
-    def _took_command(self) -> bool:
-        """This step follows a command filed ahead (its frame already paid for filing it):
-        its block's stages start in the next frame, which has lead_frames - 2 more after it."""
-        took, self._commanded = self._commanded, False
-        return took
 
     def _command_ahead(self, events: list[Event], first: int) -> None:
         """Events that no frame before `first` sees (a later frame than the next): frames
@@ -543,13 +546,9 @@ class Runtime:
             if self._pending is None:
                 self._pending = self.timeline.first_event_from(self._cutoff(self._present))
             self._stream.prime()
-            if self._coarse is not None:
-                self._ahead(self.frame)
-                if self._staged is not None:  # the next block, under way in stages: all of it
-                    self._next_block, self._staged = self._staged[1].result(), None
-        else:
+        if self._blocks_ahead:
             self._ahead(self.frame)
-            if self._staged is not None:
+            if self._staged is not None:  # the next block, under way in stages: all of it
                 self._next_block, self._staged = self._staged[1].result(), None
 
     def _resolve(self, cmd: C.Command, t: float) -> list[Event]:
