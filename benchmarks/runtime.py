@@ -26,7 +26,7 @@ from naive import NaiveRuntime  # noqa: E402
 from animotion.compiler import build, compile_source  # noqa: E402
 from animotion.runtime import commands as C  # noqa: E402
 from animotion.runtime.engine import Runtime  # noqa: E402
-from animotion.runtime.realtime import freeze_heap  # noqa: E402
+from animotion.runtime.realtime import freeze_heap, keep_heap  # noqa: E402
 
 FUNCS = ["N1", "N2", "N3", "rsin", "rcos", "rsin(t / 3)", "0.8 * rsin(t / 3) + 0.2 * N1", "N2(t * 0.5)"]
 
@@ -263,11 +263,13 @@ def main() -> None:
     paper_f = compiled(figure(10, 26, 6, filters=True))
     large = compiled(figure(100, 300, 30, filters=False))
     pet = build("pet.act").plan
+    kept = keep_heap()  # as run, puppet, preview and render do: freed memory is reused, not faulted in again
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"animotion runtime benchmark ({'quick' if args.quick else 'full'}; shared machine: timings are noisy;"
         f" load average {load:.1f} on {os.cpu_count()} CPUs). Goals are judged on CPU time, this thread's own"
         " work; wall time also holds what other processes took of the core, and is printed beside it."
+        + (" Freed memory is kept for reuse (keep_heap), as the CLI's processes do." if kept else "")
     )
     report_step("paper robot (10 DOFs, 26 actions, 6 weighted) @30 Hz", paper, 30.0, frames, 20)
     report_step("paper robot with a filter declared (filterbank on) @30 Hz", paper_f, 30.0, frames, 10)

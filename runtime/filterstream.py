@@ -263,9 +263,16 @@ class FilterStream:
         """The filtered frame `frame` (all D DOFs), then advance."""
         if not self._built or self._deferred is not None or self._old is not None:
             self._due()
-        row = self._take(self._frame)
+        n = self._frame
+        i = n - self._a
+        if 0 <= i < len(self._y) and self._blend is None and self._lblend is None:
+            # settled (the common frame): a row of the block's copy for callers, which nothing reads again
+            self._last = self._y[i]
+            self._frame = n + 1
+            return self._out[i]
+        row = self._take(n)
         self._last = row
-        self._frame += 1
+        self._frame = n + 1
         return row.copy()  # the caller may keep or change it; _last stays ours
 
     def next_levels(self) -> tuple[np.ndarray, np.ndarray]:
@@ -554,6 +561,7 @@ class FilterStream:
         self._cring_filled = self._const is None
         y = self._output(g, c)
         self._a, self._y = f, y[1:]
+        self._out = self._y.copy()  # next()'s rows: the caller may change them, _y stays ours
         self._built = True
         return y[0]
 
@@ -653,6 +661,7 @@ class FilterStream:
         else:
             c = self._const
         self._y = self._output(g, c)
+        self._out = self._y.copy()
         self._a = a
 
     def _switch(self, pre: tuple | None = None, placed: bool = False) -> None:

@@ -154,6 +154,54 @@ def test_a_live_session_freezes_its_heap_out_of_the_collectors_reach():
     assert before > 10_000 and frozen >= 0.9 * before and left < 0.01 * before, out
 
 
+def _glibc() -> bool:
+    import os
+
+    try:
+        return bool(os.confstr("CS_GNU_LIBC_VERSION"))
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+@pytest.mark.skipif(not _glibc(), reason="keep_heap() tunes glibc's allocator; elsewhere it does nothing")
+def test_keep_heap_reuses_freed_blocks_without_page_faults_and_still_returns_huge_ones():
+    """glibc maps each big block on its own and trims the heap's top when over twice its
+    threshold is free, so the temporaries a frame or a render block frees together are faulted
+    in again page by page next time (a 1 h render faulted ~730 MB that way; this test's
+    pattern faults ~60 k pages without keep_heap()).  After keep_heap(), 30 rounds of eight
+    1 MiB blocks alive together fault in less than one block's pages, and a block over
+    KEEP_MMAP_ABOVE still goes back to the kernel when freed (the peak memory is unchanged).
+    In a subprocess: the allocator's settings are process-wide."""
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, numpy as np\n"
+        "from animotion.runtime.realtime import keep_heap, KEEP_MMAP_ABOVE\n"
+        "ok = keep_heap()\n"
+        "def rss():\n"
+        "    return int(open('/proc/self/statm').read().split()[1]) * resource.getpagesize()\n"
+        "def round_():\n"
+        "    blocks = [np.ones(1 << 17) for _ in range(8)]\n"
+        "    for b in blocks:\n"
+        "        b += 1.0\n"
+        "for _ in range(3):\n"
+        "    round_()\n"
+        "f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "for _ in range(30):\n"
+        "    round_()\n"
+        "faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0\n"
+        "r0 = rss(); big = np.ones(2 * KEEP_MMAP_ABOVE // 8); r1 = rss(); del big; r2 = rss()\n"
+        "print(ok, faults, (1 << 20) // resource.getpagesize(), r1 - r0, r2 - r0)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    ok, faults, block_pages, grown, left = out[0] == "True", *map(int, out[1:])
+    assert ok, out
+    assert faults < block_pages, f"{faults} minor faults over 30 rounds of eight blocks of {block_pages} pages"
+    big = 2 * (32 << 20)
+    assert grown > 0.9 * big and left < 0.1 * big, out
+
+
 @pytest.mark.parametrize("when", [float("nan"), float("inf"), -float("inf")])
 def test_a_command_at_a_time_that_is_no_number_is_refused_and_the_run_goes_on(pet, when):
     """A show's log arrives over the network: a NaN or infinite show time is a clear

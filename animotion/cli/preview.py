@@ -71,14 +71,15 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
         check_take(record_path, path)
         record = (record_path, import_text(path, record_path))
     plan, _ = load_program(path)
+    from animotion.runtime.realtime import freeze_heap, keep_heap
+
+    keep_heap()  # freed memory is reused, not faulted in again inside a live frame
     try:
         server = PreviewServer(plan, source=path, rate=rate, seed=seed, behaviour=behaviour, scene=scene,
                                filter=filter_name, host=host, port=port, allow_origins=allow_origins, verbose=verbose,
                                record=record)
     except OSError as e:
         raise AnimotionError(f"cannot listen on {host}:{port}: {e.strerror or e}") from None
-    from animotion.runtime.realtime import freeze_heap
-
     freeze_heap()  # primed: no full garbage collection of the program's objects in a live frame
 
     import signal  # here, not at the top: `animotion --help` imports this module for its summary

@@ -85,11 +85,12 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
     from animotion.runtime.input_devices import keyboard_pages
     from animotion.runtime.motor.process import MotorProcess
     from animotion.runtime.puppet import Kill, Puppeteer, PuppetMap, Quit
-    from animotion.runtime.realtime import freeze_heap
+    from animotion.runtime.realtime import freeze_heap, keep_heap
 
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
+    keep_heap()  # freed memory is reused, not faulted in again inside a live frame
     runtime = Runtime(plan, rate=rate, seed=seed, behaviour=behaviour, filter=filter_name, idle=True)
     recorder = None
     if record_path is not None:

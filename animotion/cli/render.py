@@ -58,6 +58,9 @@ def command(path, behaviour, scene, duration, rate, seed, filter_name, tempo_war
     plan, sources = load_program(path)
     require_source(plan, behaviour, scene)
     guard_output(output, sources)
+    from animotion.runtime.realtime import keep_heap
+
+    keep_heap()  # each block's temporaries reuse the last one's memory: no page faults a block
     rt = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name, tempo_warp=tempo_warp)
     n = frame_count(duration, rate)
     tty = sys.stderr.isatty()

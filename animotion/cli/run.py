@@ -32,7 +32,7 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
     """Run a behaviour or a scene live on a robot (the simulated one by default), from its idle behaviour."""
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
-    from animotion.runtime.realtime import freeze_heap
+    from animotion.runtime.realtime import freeze_heap, keep_heap
 
     if join_show is not None and (behaviour is not None or scene is not None):
         raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
@@ -42,6 +42,7 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
     if join_show is None and plan.idle_behaviour < 0:
         require_source(plan, behaviour, scene, what=f"{plan.robot or 'the robot'} names no `idle` behaviour: give")
     rig = resolve_rig(plan, rig_path, driver, port, log_path)
+    keep_heap()  # freed memory is reused, not faulted in again inside a live frame
     if join_show is not None:  # a show says what to do: animotion/show/, docs/ros2.md
         from animotion.cli.show import join
 

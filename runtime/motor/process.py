@@ -40,6 +40,7 @@ import numpy as np
 
 from animotion.diagnostics import DriverError
 
+from ..realtime import keep_heap
 from .clock import FixedRateClock, use_realtime
 from .drivers.base import WHEEL_STATES, WHEELS_NONE
 from .events import EventReader, EventWriter
@@ -124,6 +125,7 @@ class MotorStats:
 
 def _realtime_start(event) -> None:
     """The motor loop's scheduling: SCHED_FIFO where permitted; where not, say so once."""
+    keep_heap()  # no page faults from memory freed and taken again inside a period
     sched = use_realtime()
     if not sched.realtime:
         event(sched.note)
