@@ -54,7 +54,7 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
 
     from animotion.show import dds
     from animotion.show.messages import String
-    from animotion.show.trace import followed, percentiles, read_commands, read_sent, read_trace, sent_path, skew, wire_skew
+    from animotion.show.trace import followed, join_path, percentiles, read_commands, read_join, read_sent, read_trace, sent_path, skew, wire_skew
 
     from showkit import animotion, loopback_env, sending_since, stop, wait_for
 
@@ -69,6 +69,7 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
     live = DataWriter(dp, Topic(dp, dds.show_topic("band", "command"), String), qos=dds.ROS_QOS)
     t0 = time.monotonic()
     rejoin = phase = float("nan")
+    steps: dict[str, float] = {}
     try:
         # every robot up (idle) before the show starts, so all follow from show time 0
         wait_for(lambda: all((traces / f"{n}.csv").exists() for n in names), 180, "the robots to start")
@@ -103,6 +104,10 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
             rejoin = first[k1] - exec_at
             ref0 = read_sent(sent_path(traces / "r0.csv"), after=exec_at)
             phase = abs(first[k1] - ref0[k1]) if k1 in ref0 else float("nan")
+            marks = Path(join_path(traces2 / "r1.csv"))
+            if marks.exists():  # where its time went: each step of its start, from the exec
+                steps = {k: t - exec_at for k, t in read_join(marks).items()}
+                steps["driver"] = rejoin
     finally:
         stop(procs)
     tr = [read_trace(traces / f"{n}.csv") for n in names]
@@ -119,7 +124,16 @@ def run_rate(rate: float, robots: int, seconds: float, work: Path, pet: Path, ba
             "commands": len(live_margins), "late_commands": int(np.sum(live_margins <= 0)),
             "margin_min": float(live_margins.min()) if len(live_margins) else float("nan"),
             "margin_p50": float(np.median(live_margins)) if len(live_margins) else float("nan"),
-            "rejoin": rejoin, "rejoin_phase": phase, "since_follow": followed_at - t0}
+            "rejoin": rejoin, "rejoin_phase": phase, "rejoin_steps": steps, "since_follow": followed_at - t0}
+
+
+def join_steps(steps: dict[str, float]) -> str:
+    """`name time (+ since the step before)` for each milestone of a restarted robot's start."""
+    out, last = [], 0.0
+    for name, t in steps.items():
+        out.append(f"{name} {t:.3f} (+{(t - last) * 1e3:.0f} ms)")
+        last = t
+    return ", ".join(out) or "none written"
 
 
 def motor_loops(n: int, rate: float, seconds: float, work: Path, prepare: bool) -> dict:
@@ -230,6 +244,7 @@ def main() -> int:
             if np.isfinite(r["rejoin"]):
                 print(f"         rejoin after kill -9   {r['rejoin']:.3f} s from exec to its first show frame at the driver"
                       f" (goal <= 1 s); that frame's skew vs r0 {r['rejoin_phase'] * 1e3:.3f} ms")
+                print("         rejoin's steps (s from exec): " + join_steps(r["rejoin_steps"]))
             else:
                 print(f"         rejoin after kill -9   none within {REJOIN_WAIT:g} s (goal <= 1 s)")
             ok = ok and r["identical"]

@@ -6,8 +6,11 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
+import time
 
-import click
+STARTED = time.monotonic()  # the interpreter is up (a show robot's join trace measures from here)
+
+import click  # noqa: E402
 
 # command name -> module (each module defines `command`, a click.Command)
 COMMANDS = {  # in the order a user meets them: try, write, check, look, drive, ship

@@ -82,10 +82,12 @@ def command(path: str, scene: str | None, show_name: str | None, duration: float
 def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | None, watchdog: float | None,
          duration: float | None) -> bool:
     """`animotion run ROBOT --join [NAME@]SHOW`: follow a show. Returns True when interrupted."""
+    from animotion.cli import STARTED
     from animotion.runtime.motor.process import MotorProcess
     from animotion.show import check_name
     from animotion.show.trace import sent_path
 
+    marks = {"cli": STARTED, "join": time.monotonic()}  # from the CLI's start: its imports, the plan and the rig
     _show_package()
     robot, _, show = target.rpartition("@")
     robot = check_name(robot or _default_name(plan.robot or "robot"), "robot name")
@@ -104,6 +106,7 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
         import animotion.runtime.motor.drivers  # noqa: F401  (imported here, not in the child after the fork)
 
         motor.start()  # DriverError (e.g. a missing port): reported by run_guarded
+        marks["motor"] = time.monotonic()
     rest = plan.dof_rest.astype(float)
     up, feeding = threading.Event(), threading.Event()
     feeding.set()
@@ -127,8 +130,9 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     try:
         from animotion.show.robot import ShowRobot
 
+        marks["imports"] = time.monotonic()
         follower = ShowRobot(plan, robot, show, rate=rate, seed=seed, filter=filter_name, trace=trace,
-                             say=lambda m: click.echo(m, err=True))
+                             say=lambda m: click.echo(m, err=True), marks=marks)
         follower.warm_up(lambda: not up.is_set())  # clock sync and the log arrive while the motor process starts
     except BaseException as e:  # Ctrl-C (130), or DDS failing: the motor process is stopped either way
         feeding.clear()

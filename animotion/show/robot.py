@@ -30,7 +30,7 @@ from animotion.runtime.plan import Plan
 from . import dds, log
 from .clocksync import ClockSync
 from .messages import ENDED, ClockPing, ClockPong, Header, JointState, ShowClock, ShowCommand, String, ros_time
-from .trace import commands_path
+from .trace import commands_path, join_path
 
 SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling starts
 # periods before its instant a frame is computed and handed to an aligned motor process: a quarter period
@@ -44,7 +44,10 @@ JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame 
 class ShowRobot:
     def __init__(self, plan: Plan, name: str, show: str, *, rate: float = 30.0, seed: int = 0,
                  filter: str | None = None, clock: Callable[[], float] = time.monotonic, domain: int | None = None,
-                 trace: str | None = None, say: Callable[[str], None] = print):
+                 trace: str | None = None, say: Callable[[str], None] = print, marks: dict[str, float] | None = None):
+        # monotonic time of each step of the start (`mark`), written beside a trace at the first show frame
+        self.marks: dict[str, float] = dict(marks or {})
+        self._join_trace = join_path(trace) if trace else None
         self.plan, self.rate, self.seed, self.filter = plan, float(rate), seed, filter
         self.motor = None
         self.name, self.show = dds.check_name(name, "robot name"), dds.check_name(show, "show name")
@@ -79,6 +82,17 @@ class ShowRobot:
         self._cmd_trace: TextIO | None = open(commands_path(trace), "w", buffering=1, encoding="utf-8") if trace else None
         if self._cmd_trace:
             self._cmd_trace.write("seq,show_time,margin\n")
+        self.mark("dds")  # the participant, its readers and writers
+
+    def mark(self, name: str) -> None:
+        """The first time the start reached `name` (the join trace: where a rejoin's time goes)."""
+        self.marks.setdefault(name, time.monotonic())
+
+    def _write_marks(self) -> None:
+        if self._join_trace and self.marks:
+            with open(self._join_trace, "w", encoding="utf-8") as f:
+                f.write("milestone,monotonic\n" + "".join(f"{k},{v:.6f}\n" for k, v in self.marks.items()))
+            self._join_trace = None  # once: the first show frame's
 
     def _fresh(self) -> Runtime:
         return Runtime(self.plan, rate=self.rate, seed=self.seed, filter=self.filter)
@@ -94,6 +108,7 @@ class ShowRobot:
                 self.sync.reset()  # a new conductor may run on another clock
                 self.logs = {s.session: self.logs.get(s.session, {})}
                 self.say(f"show {self.show}: conductor session {s.session:x}")
+                self.mark("conductor")
                 self.next_ping = -math.inf  # a burst of pings (below): a (re)joiner syncs in one frame, not three
             self.announced, self.ended, self.last_clock = int(s.commands), s.state == ENDED, now
         for c in dds.valid(self.log_r.take(256)):
@@ -115,6 +130,8 @@ class ShowRobot:
                     log.apply(self.runtime, [(c.time, c.command)], self.say)
         while self._pongs:
             self.sync.add(*self._pongs.popleft())
+            if self.sync.ready:
+                self.mark("synced")
         for s in dds.valid(self.ros_r.take(16)):
             log.apply(self.runtime, [(self.runtime.time, s.data)], self.say)
         if now >= self.next_ping:
@@ -149,8 +166,10 @@ class ShowRobot:
             self.base = self.sync.to_local(self.epoch, now)
 
     def join(self, entries: dict[int, tuple[float, str]]) -> None:
+        self.mark("log")  # every entry the clock announced is in
         self.runtime = self._fresh()
         log.apply(self.runtime, [entries[s] for s in sorted(entries)], self.say)
+        self.mark("applied")
         self.following = True
         now = self.clock()
         self.base = self.sync.to_local(self.epoch, now)
@@ -209,6 +228,8 @@ class ShowRobot:
                 rt = self.runtime
                 due = int(math.floor((now - self.base) * self.rate))  # the last frame whose instant is past
                 rt.catch_up(due + 1)  # behind (joining, or a stall): step, don't send, keep the phase
+                if self.following:
+                    self.mark("caught_up")
                 frame = rt.step()
                 k = rt.frame - 1
                 instant = self.base + k * self.period
@@ -217,6 +238,9 @@ class ShowRobot:
                 if motor.aligned:  # its grid on the show's instants (in monotonic time: the motor's clock)
                     motor.align(instant + (time.monotonic() - self.clock()))
                 self.motor.send(frame, float(k) if self.following else -1.0)  # tag: the show frame (send log)
+                if self.following and self._join_trace:
+                    self.mark("handed_over")
+                    self._write_marks()
                 frames += 1
                 if self._trace:
                     sent, late = time.monotonic(), self.clock() - (instant - feed)

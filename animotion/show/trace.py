@@ -7,7 +7,8 @@ motor process: frame, show time, monotonic time, lateness, following, values),
 `<robot>.sent.csv` (its motor loop: show frame, monotonic time it went to the
 driver — the wire) and `<robot>.commands.csv` (each log entry taken while
 following: seq, show time, margin = show time minus the robot's time then;
-negative: it came late)."""
+negative: it came late); `<robot>.join.csv` (the monotonic time of each step of
+its start, up to its first show frame handed over: where a rejoin's time goes)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -64,6 +65,18 @@ def sent_path(trace: str | Path) -> str:
 def commands_path(trace: str | Path) -> str:
     """The commands trace beside a frame trace `<robot>.csv`: `<robot>.commands.csv`."""
     return _beside(trace, ".commands.csv")
+
+
+def join_path(trace: str | Path) -> str:
+    """The start-up milestones beside a frame trace `<robot>.csv`: `<robot>.join.csv`."""
+    return _beside(trace, ".join.csv")
+
+
+def read_join(path: str | Path) -> dict[str, float]:
+    """Milestone -> monotonic time (`ShowRobot.mark`), in the order they came."""
+    with open(path, encoding="utf-8") as f:
+        rows = [ln.strip().split(",") for ln in f.readlines()[1:] if ln.strip()]
+    return {name: float(t) for name, t in rows}
 
 
 def _beside(trace: str | Path, suffix: str) -> str:
