@@ -364,21 +364,90 @@ class Runtime:
             y = fr.x[i]  # a row of a block never read again: the caller's
         self.time = n / self.rate
         self.frame = n + 1
-        if n % 4096 == 4095:  # keep a long puppet session's command history bounded
-            keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
-            self.timeline.forget_before(self.time - keep)
+        if n % 4096 == 4095:
+            self._forget()
         return y  # float64[D] that nothing else holds: the caller may keep or change it
 
+    def _forget(self) -> None:
+        """Keep a long puppet session's command history bounded (every 4096 frames): what
+        no frame from now on reads, the filter's history included, goes."""
+        keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
+        self.timeline.forget_before(self.time - keep)
+
     def catch_up(self, frame: int) -> None:
-        """Step until `frame` is the next frame, the frames discarded (a show's late joiner
-        reaching the show's present): the same state as that many `step()`s, without the
-        plans foreseen for commands on the way (~25 % of it; none will come in the past)."""
+        """Reach `frame` as the next frame without the frames before it (a show's late joiner
+        reaching the show's present, or a stall): the state `frame - self.frame` `step()`s
+        reach, every later frame equal within rounding (tests/test_catch_up.py).
+
+        Without a filter a frame is a function of its time alone: it jumps there. With one,
+        what the frames before carry is the filter's: its look-ahead (the motion's past and
+        the present state extrapolated, both functions of the timeline) and the blends that
+        carry it from one prediction to the next after a change. So it starts the filter
+        afresh at the last frame where no change is under way (`_quiet_frame`: at `frame`
+        itself when the last change is `settle` s older) and steps only from there, without
+        the plans foreseen for commands (none will come in the past). The cost is that of the
+        last changes, not of the show's length."""
+        q = self._quiet_frame(frame)
+        if q > self.frame:
+            self._start_at(q)
         self._foresight = False
         try:
             while self.frame < frame:
                 self.step()
         finally:
             self._foresight = True
+
+    def _entries(self, until: int) -> Generator[int, None, None]:
+        """The frames before `until`, from the next, at which `step()` takes events into the
+        filter's look-ahead (as it does: at the first frame after the pending event's time)."""
+        t = self.timeline.first_event_from(self._cutoff(self._present))
+        while t < until / self.rate and (e := max(self.frame, entry_frame(t, self.rate))) < until:
+            yield e
+            t = self.timeline.first_event_from(self._cutoff(e))
+
+    def _settle(self) -> float:
+        """Seconds from a change's entry until nothing the filter outputs or keeps depends on
+        what it predicted before (its switch and blend), with a frame's margin."""
+        if self._coarse is not None:
+            return self._coarse.settle + 1.0 / self.rate
+        return (self._stream.trace_frames() + 1) / self.rate
+
+    def _quiet_frame(self, frame: int) -> int:
+        """The latest frame q <= `frame` before which no change is under way: the last one
+        (an event's entry, or whatever is under way now, begun by the next frame) entered
+        `_settle()` s or more before q - 1. The next frame if there is none after it."""
+        if frame <= self.frame:
+            return self.frame
+        if self._stream is None:
+            return frame
+        settle = math.ceil(self._settle() * self.rate)
+        changes = [self.frame, *self._entries(frame)]
+        q = frame
+        for c in reversed(changes):  # q: `frame`, then the entries from the last one back
+            if q - 1 - c >= settle:
+                return q
+            q = c
+        return self.frame
+
+    def _start_at(self, q: int) -> None:
+        """Make frame q the next one, the filter started afresh there (`_quiet_frame` found
+        no change under way before it): what q steps would leave, within rounding."""
+        skipped = self.frame
+        present = self._present
+        for e in self._entries(q):
+            present = e
+        self.frame, self.time = q, (q - 1) / self.rate
+        self._present, self._pending = present, None
+        self._cache = self._coarse_cache = None
+        self._block_fr = self._next_block = self._staged = self._foreseen = None
+        self._span = min(64, self.block)
+        self._epoch += 1
+        if self._coarse is not None:
+            self._coarse.start_at(q)
+        elif self._stream is not None:
+            self._stream.start_at(q)
+        if q // 4096 > skipped // 4096:  # a step on the way would have forgotten the old history
+            self._forget()
 
     def _enter(self, n: int, since: float | None = None) -> None:
         """Events have entered the look-ahead at frame n, the first at time `since` (default:

@@ -328,6 +328,25 @@ class FilterStream:
         self._stale = None if stale_from is None and d is None else stale
         self._record_old(f)
 
+    def start_at(self, f: int) -> None:
+        """Start (again) at frame f as this stream would be there had it output frames
+        0 .. f - 1 of the current source with no change for `trace_frames()` before f: the
+        cascade of the source's past and look-ahead (frames < 0 held at frame 0), no blend,
+        and the output at f - 1 as the one a next change blends from.  For a late joiner's
+        catch-up (Runtime.catch_up): frames before f are never output, equal within rounding."""
+        self._built = False
+        self._old = self._blend = self._lblend = self._deferred = self._stale = None
+        self._prefetched = self._prefetching = None
+        self._frame = int(f)
+        last = self._rebuild(self._frame)
+        self._last = last if f > 0 else None  # at 0 nothing was output: nothing to keep continuous
+
+    def trace_frames(self, defer: int = 0) -> int:
+        """Frames after `invalidate(f, defer=defer)` until nothing the stream outputs or keeps
+        depends on its prediction before the change: the switch (at most 2 · defer after
+        f), then the blend.  From then on it is as `start_at` leaves it."""
+        return 2 * int(defer) + int(np.ceil(self.blend_time * self.bank.rate)) + 1
+
     def work(self, items: int = 1) -> int:
         """Do up to `items` slices of a deferred rebuild (each one source fetch or a couple of
         cascade levels); returns the items left.  Changes no output: what is not done by the
@@ -501,24 +520,25 @@ class FilterStream:
         and the coefficients at f - 1 and from f on (None for constant gains)."""
         bank, lead = self.bank, self._lead
         h = bank.lookahead
+        if not self._built:  # a start (at 0, or `start_at`): the past is the source's, held before frame 0
+            lo = f - 1 - h
+            x = self._fetch(max(0, lo), f + lead[0])  # one call: the past and the look-ahead
+            self._setup(x.shape[1])
+            window = np.concatenate([np.repeat(x[:1], max(0, -lo), axis=0), x])
+            if self._const is not None:
+                return window, None, None
+            c_new = self._gains(f, f + lead[0])
+            return window, (c_new[:1] if f == 0 else self._gains(f - 1, f)), c_new  # frame -1: frame 0's gains
         new = self._fetch(f, f + lead[0])
-        if not self._built:
-            self._setup(new.shape[1])
-        stale = None
-        if f == 0:
-            past = np.repeat(new[:1], h + 1, axis=0)
-        else:
-            stale = self._stale if self._stale is not None and self._stale < f else None
-            a = f if stale is None else max(stale, f - 1 - h)  # the source changed there too: fetch it again
-            past = self._ring_source(f - 1 - h, a)
-            if a < f:
-                past = np.concatenate([past, self._fetch(a, f)])
+        stale = self._stale if self._stale is not None and self._stale < f else None
+        a = f if stale is None else max(stale, f - 1 - h)  # the source changed there too: fetch it again
+        past = self._ring_source(f - 1 - h, a)
+        if a < f:
+            past = np.concatenate([past, self._fetch(a, f)])
         if self._const is not None:
             return np.concatenate([past, new]), None, None
         c_new = self._gains(f, f + lead[0])
-        if f == 0:  # frame -1 takes frame 0's gains
-            c_prev = c_new[:1]
-        elif self._cring_filled and stale is None:  # unchanged before f, as promised
+        if self._cring_filled and stale is None:  # unchanged before f, as promised
             p = (f - 1 - lead[0]) % self._cap
             c_prev = self._cring[p : p + 1].copy()
         else:  # the gains were constant until now

@@ -94,6 +94,23 @@ class CoarseBands:
         stale = math.floor(since * COARSE_RATE + 1e-9) + 1
         self.stream.invalidate(self.stream.frame, stale_from=stale, defer=self.defer)
 
+    def start_at(self, n: int) -> None:
+        """Start (again) at output frame n as bands with no change for `settle` s before it
+        would be (FilterStream.start_at on the grid), with the grid frames frame n - 1 read pulled."""
+        first = max(0, int(self.weights(n - 1, n)[1][0]))  # the first grid frame frame n - 1 reads
+        self.stream.start_at(first)
+        self._off = self._count = 0
+        self._base = first
+        while self.stream.frame <= self.need(n - 1):
+            self._push(self.pull())
+
+    @property
+    def settle(self) -> float:
+        """Seconds after a change enters (at an output frame) until no output frame's grid
+        frames carry a trace of it: its switch and blend on the grid (`trace_frames`), the
+        grid frames an output frame reads around it, and the grid frame it is invalidated at."""
+        return (self.stream.trace_frames(self.defer) + 6) / COARSE_RATE + 1.0 / self.rate
+
     def work(self, n: int, busy: bool = False) -> bool:
         """After output frame n: one share of a pending rebuild, so that it is done by the
         output frame that pulls its switch.  `busy`: this frame computed motion already —
