@@ -42,7 +42,7 @@ class Inhibitions:
     @cached_property
     def distinct_targets(self) -> bool:
         """No behaviour is held down by two inhibitions."""
-        return len(np.unique(self.target)) == len(self.target)
+        return len(set(self.target.tolist())) == len(self.target)  # (np.unique would import numpy.ma: ~30 ms)
 
     def __len__(self) -> int:
         return len(self.source)

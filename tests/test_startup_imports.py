@@ -80,6 +80,31 @@ def test_running_a_plan_loads_no_parser_no_scipy_no_matplotlib(tmp_path, plan_fi
         assert family(mods, heavy) == [], f"`animotion run robot.plan` imported {heavy}"
 
 
+def test_a_runtimes_first_frames_load_no_masked_arrays(tmp_path):
+    # np.unique (and np.percentile, which the motor's statistics use once a second) import numpy.ma:
+    # ~30 ms of CPU, which before the first frame was part of a show robot's rejoin
+    from animotion.compiler import build
+
+    build("pet.act").plan.save(tmp_path / "pet.plan")  # inhibitions and filters: every path of a frame
+    code = textwrap.dedent(
+        """
+        import sys
+        from animotion.runtime.engine import Runtime
+        from animotion.runtime.plan import Plan
+        for rate in (30.0, 100.0):
+            rt = Runtime(Plan.load(sys.argv[1]), rate=rate, seed=1, behaviour="HAPPY", idle=True)
+            rt.catch_up(int(5 * rate))
+            for _ in range(100):
+                rt.step()
+        print("numpy.ma" in sys.modules, "numpy" in sys.modules)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "pet.plan")], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["False", "True"]
+
+
 def test_lint_loads_no_plotting_and_no_serial(tmp_path):
     mods, proc = modules_loaded(tmp_path, "lint", str(ROOT / "library" / "pet.act"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
