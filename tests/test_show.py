@@ -265,6 +265,34 @@ def test_a_robot_with_an_offset_and_drifting_clock_keeps_show_time(plans, tmp_pa
           f"p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms max {mx * 1e3:.3f} ms (loaded machine)")
 
 
+def test_a_robot_matching_the_clock_gets_a_sample_at_once(plans, monkeypatch):
+    """The clock is volatile: a (re)joining robot would wait up to a clock period for its first
+    sample. The conductor ticks when a reader matches: with a 4 s period (ticks at 0 and 4 s,
+    where it ends), a reader made at 0.5 s gets a sample stamped between them."""
+    import threading
+
+    from animotion.show import conductor as conducting
+    from animotion.show import dds
+    from animotion.show.messages import ShowClock
+
+    monkeypatch.setattr(conducting, "CLOCK_PERIOD", 4.0)
+    cond = conducting.Conductor(Plan.load(plans[1]), "band", scene="band", domain=DOMAIN + 4, start_lead=0.0)
+    runner = threading.Thread(target=cond.run, kwargs={"duration": 3.9}, daemon=True)
+    runner.start()
+    bus = dds.Bus(DOMAIN + 4)
+    try:
+        time.sleep(0.5)  # the tick at the conductor's start is past: a volatile reader never sees it
+        made = time.monotonic()
+        reader = bus.reader(dds.show_topic("band", "clock"), ShowClock, dds.CLOCK_QOS)
+        got: list = []
+        wait_for(lambda: got.extend(dds.valid(reader.take(4))) or got, 15, "a clock sample")
+        assert got[0].session == cond.session and got[0].commands == cond.seq > 0
+        assert made <= got[0].now < cond.epoch + 3.9, (got[0].now - cond.epoch)  # not a regular tick: the join's
+    finally:
+        runner.join(30)
+        bus.close()
+
+
 def test_a_bad_robot_name_is_an_error_naming_it(plans, tmp_path):
     pet_path, _ = plans
     r = subprocess.run([sys.executable, "-m", "animotion", "run", str(pet_path), "--join", "r-1@band"],

@@ -30,6 +30,7 @@ class Conductor:
         self.runtime = Runtime(plan, rate=1.0 / CLOCK_PERIOD, scene=scene)
         self.bus = dds.Bus(domain)
         self.clock_w = self.bus.writer(dds.show_topic(show, "clock"), ShowClock, dds.CLOCK_QOS)
+        self._clock_readers = 0  # robots matched to the clock at the last look (see `_reader_joined`)
         self.log_w = self.bus.writer(dds.show_topic(show, "commands"), ShowCommand, dds.LOG_QOS)
         self.pong_w = self.bus.writer(dds.show_topic(show, "pong"), ClockPong, dds.SYNC_QOS)
         # pings are answered on arrival, on the DDS thread: t2 and t3 then bracket only the reply
@@ -73,6 +74,13 @@ class Conductor:
     def tick(self, state: int = PLAYING) -> None:
         self.clock_w.write(ShowClock(self.session, self.epoch, self.clock(), state, self.seq))
 
+    def _reader_joined(self) -> bool:
+        """A robot matched the clock since the last look: the clock is volatile, so it would
+        otherwise wait for the next tick (up to CLOCK_PERIOD) to see the show at all."""
+        n = self.clock_w.get_publication_matched_status().current_count
+        joined, self._clock_readers = n > self._clock_readers, n
+        return joined
+
     def run(self, *, duration: float | None = None, each_second: Callable[[], None] | None = None) -> None:
         """Conduct until the scene is done (or `duration` s of show time); Ctrl-C raises KeyboardInterrupt."""
         next_tick = self.clock()
@@ -83,6 +91,8 @@ class Conductor:
             while True:
                 self.poll()
                 now = self.clock()
+                if self._reader_joined():  # a (re)joining robot's first sample now, out of the cadence
+                    self.tick()
                 if now >= next_tick:
                     self.tick()
                     next_tick = max(next_tick + CLOCK_PERIOD, now)
