@@ -201,6 +201,9 @@ class Runtime:
         self._foreseen: tuple | None = None
         self._foreseen_done: set[tuple[bytes, int]] = set()  # (behaviours' targets, behaviour) foreseen
         self._commanded = False  # a command was filed ahead since the last step (see step)
+        # the per-frame filter's past holds frames before this one that a command acts on but went
+        # without it (it came late): the timeline says otherwise until they leave the look-ahead
+        self._past_differs: int | None = None
         self._foresight = True  # off while catching up (`catch_up`): no command comes in the past
         # The filter's look-ahead is causal: it extrapolates the state as it is at frame
         # `_present` (events before that frame's time) and never reads a later event;
@@ -415,7 +418,8 @@ class Runtime:
     def _quiet_frame(self, frame: int) -> int:
         """The latest frame q <= `frame` before which no change is under way: the last one
         (an event's entry, or whatever is under way now, begun by the next frame) entered
-        `_settle()` s or more before q - 1. The next frame if there is none after it."""
+        `_settle()` s or more before q - 1, and the filter's past holds no frame that went
+        without a late command. The next frame if there is none after it."""
         if frame <= self.frame:
             return self.frame
         if self._stream is None:
@@ -425,9 +429,13 @@ class Runtime:
         q = frame
         for c in reversed(changes):  # q: `frame`, then the entries from the last one back
             if q - 1 - c >= settle:
-                return q
+                break
             q = c
-        return self.frame
+        else:
+            return self.frame
+        if self._past_differs is not None and q - 1 - self._past_differs < settle + self._bank.lookahead:
+            return self.frame  # started afresh, its past would be the timeline's, not the frames that went out
+        return q
 
     def _start_at(self, q: int) -> None:
         """Make frame q the next one, the filter started afresh there (`_quiet_frame` found
@@ -578,6 +586,8 @@ class Runtime:
             self._coarse.invalidate(since=min(self.time, float(time), pending))
         elif self._stream is not None:
             self._stream.invalidate(self.frame)
+            if first < self.frame - 1:  # frames computed went without it (a late one): the filter's past keeps them so
+                self._past_differs = self.frame
         for ev in events:
             self.timeline.insert(ev)
         self._cache = self._coarse_cache = None

@@ -80,7 +80,7 @@ def assert_same_from_here(a: Runtime, b: Runtime, command: C.Command | None = No
 
 
 @pytest.mark.parametrize("rate", [30.0, 100.0, 250.0])
-@pytest.mark.parametrize("filter", [None, "NERVOUS"])
+@pytest.mark.parametrize("filter", [None, "NERVOUS", "LUGUBRIOUS"])  # LUGUBRIOUS: the low bands, 8.5 s of memory
 @pytest.mark.parametrize("at", [7.5, 10.1, 14.0])  # in the quiet stretch, inside the late cluster, after it
 def test_catch_up_is_the_state_stepping_reaches(pet, rate, filter, at):
     n = int(at * rate)
@@ -97,7 +97,7 @@ def test_catch_up_is_the_state_stepping_reaches(pet, rate, filter, at):
 
 def test_at_1khz_with_its_staged_rebuilds(pet):
     n = int(10.1 * 1000.0)  # inside the late cluster: its rebuilds' slices and staged fetches on the way
-    a, b = session(pet, 1000.0, "NERVOUS"), stepped_to(session(pet, 1000.0, "NERVOUS"), n)
+    a, b = session(pet, 1000.0, "LUGUBRIOUS"), stepped_to(session(pet, 1000.0, "LUGUBRIOUS"), n)
     a.catch_up(n)
     assert_same_from_here(a, b, C.Select("SURPRISED"))
 
@@ -128,7 +128,7 @@ def test_without_a_filter_it_jumps(unfiltered):
 @pytest.mark.parametrize("rate", [30.0, 100.0])
 def test_a_stall_mid_run_with_a_command_under_way(pet, rate):
     """A running robot that stalls: a live command's blend is under way when it catches up."""
-    a, b = session(pet, rate), session(pet, rate)
+    a, b = session(pet, rate, "LUGUBRIOUS"), session(pet, rate, "LUGUBRIOUS")
     k = int(11.0 * rate)
     for rt in (a, b):
         stepped_to(rt, k)
@@ -145,10 +145,26 @@ def test_a_stall_mid_run_with_a_command_under_way(pet, rate):
 def test_its_cost_does_not_grow_with_the_show(pet, rate):
     """Steps taken to catch up: the same 20 s into a show as 10 minutes into it."""
     def steps_to(at: float) -> int:
-        rt = session(pet, rate, log=LOG[:7] + [(at - 0.3, C.Look(0.2, 0.2))])  # a command just before
+        rt = session(pet, rate, "NERVOUS", log=LOG[:7] + [(at - 0.3, C.Look(0.2, 0.2))])  # a command just before
         steps = counting_steps(rt)
         rt.catch_up(int(at * rate))
         return len(steps)
 
     short, long = steps_to(20.0), steps_to(600.0)
     assert 0 < short <= 0.3 * rate + 2 and long == short
+
+
+@pytest.mark.parametrize("rate", [30.0, 100.0])
+def test_a_late_command_then_a_stall(pet, rate):
+    """A show robot applies a command that came late at its show time: frames already computed
+    went without it, and the filter's past keeps them so. A stall soon after is stepped."""
+    a, b = session(pet, rate, "LUGUBRIOUS"), session(pet, rate, "LUGUBRIOUS")  # low bands: a long memory
+    k = int(11.0 * rate)
+    for rt in (a, b):
+        stepped_to(rt, k)
+        rt.command_at(C.Select("SURPRISED"), (k - 0.8 * rate) / rate)  # 0.8 s late
+        rt.step()
+    n = k + int(3.0 * rate)  # past its blend, within the filter's memory of the frames without it
+    a.catch_up(n)
+    stepped_to(b, n)
+    assert_same_from_here(a, b, C.Release("SURPRISED"))
