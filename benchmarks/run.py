@@ -12,7 +12,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["compile.py", "files.py", "runtime.py", "filterbank.py", "motor.py", "lsp.py", "export.py", "show.py", "keyframes.py"]
+ORDER = ["compile.py", "files.py", "runtime.py", "filterbank.py", "motor.py", "lsp.py", "export.py", "catch_up.py", "show.py",
+         "keyframes.py"]
 
 
 def main() -> int:
