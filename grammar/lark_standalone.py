@@ -319,15 +319,26 @@ class MissingVariableError(LarkError):
 
 
 import sys, re
-import logging
 from dataclasses import dataclass
 from typing import Generic, AnyStr
 
-logger: logging.Logger = logging.getLogger("lark")
-logger.addHandler(logging.StreamHandler())
-# Set to highest level, since we have some warnings amongst the code
-# By default, we should not output any log messages
-logger.setLevel(logging.CRITICAL)
+
+class _LazyLogger:
+    """animotion: Lark's logger, set up as Lark sets it up, when it is first used."""
+
+    def __getattr__(self, name):
+        global logger
+        import logging
+
+        logger = logging.getLogger("lark")
+        logger.addHandler(logging.StreamHandler())
+        # Set to highest level, since we have some warnings amongst the code
+        # By default, we should not output any log messages
+        logger.setLevel(logging.CRITICAL)
+        return getattr(logger, name)
+
+
+logger = _LazyLogger()
 
 
 NO_VALUE = object()

@@ -131,7 +131,53 @@ def render_runtime() -> str:
         with open(Path(standalone._larkdir) / name, encoding="utf-8") as f:
             code = standalone.extract_sections(f)["standalone"]
         out.append(code + "\n")
-    return "".join(out)
+    return lazy_logging("".join(out))
+
+
+# Lark sets up its logger as it is imported; only match_examples, a strict build's collision
+# warning and a debug message ever log. So the runtime sets it up at its first use: a parse
+# imports no `logging` (with traceback, string ...: ~5 ms of a lint's start).
+EAGER_LOGGER = """import logging
+from dataclasses import dataclass
+from typing import Generic, AnyStr
+
+logger: logging.Logger = logging.getLogger("lark")
+logger.addHandler(logging.StreamHandler())
+# Set to highest level, since we have some warnings amongst the code
+# By default, we should not output any log messages
+logger.setLevel(logging.CRITICAL)
+"""
+LAZY_LOGGER = """from dataclasses import dataclass
+from typing import Generic, AnyStr
+
+
+class _LazyLogger:
+    \"\"\"animotion: Lark's logger, set up as Lark sets it up, when it is first used.\"\"\"
+
+    def __getattr__(self, name):
+        global logger
+        import logging
+
+        logger = logging.getLogger("lark")
+        logger.addHandler(logging.StreamHandler())
+        # Set to highest level, since we have some warnings amongst the code
+        # By default, we should not output any log messages
+        logger.setLevel(logging.CRITICAL)
+        return getattr(logger, name)
+
+
+logger = _LazyLogger()
+"""
+
+
+def lazy_logging(code: str) -> str:
+    """Lark's runtime `code` with its logger set up at its first use, not as it is imported."""
+    if code.count(EAGER_LOGGER) != 1:
+        raise AssertionError("Lark's logger set-up changed: update EAGER_LOGGER in grammar/tables.py")
+    code = code.replace(EAGER_LOGGER, LAZY_LOGGER)
+    if "logging." in code.replace("logging.getLogger", "").replace("logging.StreamHandler", "").replace("logging.CRITICAL", ""):
+        raise AssertionError("Lark's runtime uses `logging` elsewhere: it must be imported there too")
+    return code
 
 
 def generated_path(name: str) -> Path:

@@ -87,3 +87,11 @@ def test_loaded_and_built_parsers_give_the_same_trees(name):
         return [(t.name, type(t.pattern).__name__, t.pattern.value, sorted(t.pattern.flags), t.priority) for t in g.terminals]
 
     assert terms(loaded) == terms(built)
+
+
+def test_the_runtime_sets_up_its_logger_at_first_use_as_lark_does():
+    import logging
+
+    lark_standalone.logger.debug("not shown")  # the first use: set up, then logged (below CRITICAL: dropped)
+    assert lark_standalone.logger is logging.getLogger("lark")
+    assert lark_standalone.logger.level == logging.CRITICAL and lark_standalone.logger.handlers

@@ -91,7 +91,9 @@ def test_lint_loads_no_plotting_and_no_serial(tmp_path):
     for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor", "lark", "interegular", "tomllib"):
         assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
     # what only writing a file, reading a plan or building the grammar needs (~20 ms of imports)
-    for needed_elsewhere in ("secrets", "hashlib", "zipfile", "tempfile", "importlib.resources", "signal", "pprint"):
+    # (logging: Lark's runtime sets up its logger at its first use, which a parse never reaches)
+    for needed_elsewhere in ("secrets", "hashlib", "zipfile", "tempfile", "importlib.resources", "signal", "pprint",
+                             "logging"):
         assert needed_elsewhere not in mods, f"`animotion lint` imported {needed_elsewhere}"
 
 
