@@ -8,7 +8,6 @@ from animotion.grammar import tables
 from animotion.grammar.lark_standalone import Lark, UnexpectedInput
 
 from . import ast
-from .lexer import install as root_first
 from .messages import Vocabulary, syntax_diagnostic
 from .recovery import split_statements, statement_name
 from .source import MAX_LINE, blank_long_lines, normalize_newlines
@@ -26,14 +25,11 @@ def grammar() -> Lark:
     text = tables.grammar_text()
     if act_tables.GRAMMAR == text and act_tables.LARK_VERSION == lark_standalone.__version__:
         # the loader Lark's standalone parsers call (Lark_StandAlone), with our tree class
-        parser = Lark._load_from_dict(act_tables.DATA, act_tables.MEMO, tree_class=Built)
-    else:
-        # a fresh strict build, serialized and loaded the same way: the same classes of tokens,
-        # trees and errors whichever path made the parser
-        data, memo = tables.serialized(text)
-        parser = Lark._load_from_dict(data, memo, tree_class=Built)
-    root_first(parser)  # one regex compiled for most states, not one per state: same tokens
-    return parser
+        return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO, tree_class=Built)
+    # a fresh strict build, serialized and loaded the same way: the same classes of tokens,
+    # trees and errors whichever path made the parser
+    data, memo = tables.serialized(text)
+    return Lark._load_from_dict(data, memo, tree_class=Built)
 
 
 @cache
