@@ -11,6 +11,7 @@ their inputs in practice, so the extremes lie there).
 from __future__ import annotations
 
 import itertools
+from typing import Iterable
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from animotion.runtime.commands import BUILTIN_RANGES
 from animotion.runtime.noise import PERIOD
 from animotion.runtime.ops import OPS
 from animotion.runtime.plan import Plan
-from animotion.runtime.programs import Programs
+from animotion.runtime.programs import Batch, Programs
 
 # What values an input takes: the puppeteer's sticks as the puppet layer sends
 # them; a declared input is taken to be a level in [0, 1] (plus its default).
@@ -129,14 +130,54 @@ class Meter:
                 hi, at_hi = vmax, used
         return Reach(lo, hi, at_lo, at_hi)
 
+    def prefetch(self, progs: Iterable[int]) -> None:
+        """Measure together those of `progs` that read no input (their one corner: the defaults),
+        for `program` to find: one `Batch` over the local time computes a subexpression they
+        share (a noise table at `t`, `t / 3`) once, and gives each program exactly its
+        `Programs.run` values, so each Reach is `measure`'s, bit for bit."""
+        todo: dict[tuple, int] = {}
+        for p in progs:
+            if p >= 0 and not self.channels(p):
+                key = self._key(p)
+                if key not in self._measured:
+                    todo.setdefault(key, p)
+        if len(todo) < 2:
+            return
+        base = np.asarray(self.plan.input_default, dtype=float)
+        inputs = np.broadcast_to(base, (len(self.tau), len(base)))
+        batch = Batch(self.programs, [(0, p) for p in todo.values()])
+        values = batch.run(self.tau[None, :], inputs, np.empty((len(todo), len(self.tau))))
+        for key, v in zip(todo, values):
+            lo, hi = np.inf, -np.inf  # as `measure` takes them (a NaN leaves them)
+            vmin, vmax = float(np.min(v)), float(np.max(v))
+            if vmin < lo:
+                lo = vmin
+            if vmax > hi:
+                hi = vmax
+            self._measured[key] = Reach(lo, hi, {}, {})
+
+    def mappings(self, pairs: list[tuple[int, int]]) -> list[Reach | None]:
+        """`mapping` of each (action, dof), their functions measured together (`prefetch`)."""
+        self.prefetch(fn for fn in (self._linear(a, d) for a, d in pairs) if fn is not None)
+        return [self.mapping(a, d) for a, d in pairs]
+
+    def _linear(self, action: int, dof: int) -> int | None:
+        """The FUNCTION program of a mapping with constant LOW and HIGH (the usual case:
+        linear in the function, so the function's extremes say where it goes); else None."""
+        plan = self.plan
+        if not plan.action_mask[action, dof]:
+            return None
+        a, b = (self.programs.constant[int(x[action, dof])] for x in (plan.action_low, plan.action_high))
+        return int(plan.action_func[action, dof]) if a == a and b == b else None
+
     def mapping(self, action: int, dof: int) -> Reach | None:
         """Where `LOW + (HIGH - LOW) * FUNCTION` of that action on that DOF goes; None if unmapped."""
         plan = self.plan
         if not plan.action_mask[action, dof]:
             return None
         lo, hi, fn = (int(x[action, dof]) for x in (plan.action_low, plan.action_high, plan.action_func))
-        a, b = self.programs.constant[lo], self.programs.constant[hi]
-        if a == a and b == b:  # constant LOW and HIGH (the usual case): linear in f, so f's extremes say it
+        if self._linear(action, dof) is not None:
+            a, b = self.programs.constant[lo], self.programs.constant[hi]
             f = self.program(fn)
             ends = sorted([(a + (b - a) * f.low, f.at_low), (a + (b - a) * f.high, f.at_high)], key=lambda e: e[0])
             return Reach(ends[0][0], ends[1][0], ends[0][1], ends[1][1])

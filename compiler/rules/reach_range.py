@@ -38,34 +38,34 @@ def leaves_range(model, ctx):
     plan = ctx.plan
     if plan is None:  # the program has errors: nothing to measure
         return
-    meter = None
     action_index = {n: i for i, n in enumerate(plan.action_names)}
     dof_index = {n: i for i, n in enumerate(plan.dof_names)}
+    found = []
     for action in model.actions.values():
         if not model.defined_in_main(action):
             continue
         for m in action.maps:
             a, d = action_index.get(action.name.text), dof_index.get(m.dof.text)
-            if a is None or d is None:
-                continue
-            meter = meter or lowered(model, ctx).meter
-            reach = meter.mapping(a, d)
-            if reach is None:
-                continue
-            lo, hi = float(plan.dof_lo[d]), float(plan.dof_hi[d])
-            below, above = lo - reach.low, reach.high - hi
-            allowed_below = INPUT_MARGIN * (hi - lo) if reach.at_low else TOLERANCE
-            allowed_above = INPUT_MARGIN * (hi - lo) if reach.at_high else TOLERANCE
-            if below <= allowed_below and above <= allowed_above:
-                continue
-            parts = []
-            if below > TOLERANCE:
-                parts.append(f"down to {reach.low:.3g}{_inputs(reach.at_low)}, {below:.3g} below")
-            if above > TOLERANCE:
-                parts.append(f"up to {reach.high:.3g}{_inputs(reach.at_high)}, {above:.3g} above")
-            yield warning(
-                "W411",
-                f"this mapping reaches {' and '.join(parts)} the range [{lo:g}, {hi:g}] of {m.dof.text}:"
-                f" the motor layer clamps it there, flattening the motion; {_advice(reach)}",
-                m.span,
-            )
+            if a is not None and d is not None and plan.action_mask[a, d]:
+                found.append((m, a, d))
+    reaches = lowered(model, ctx).meter.mappings([(a, d) for _, a, d in found]) if found else []
+    for (m, a, d), reach in zip(found, reaches):
+        if reach is None:
+            continue
+        lo, hi = float(plan.dof_lo[d]), float(plan.dof_hi[d])
+        below, above = lo - reach.low, reach.high - hi
+        allowed_below = INPUT_MARGIN * (hi - lo) if reach.at_low else TOLERANCE
+        allowed_above = INPUT_MARGIN * (hi - lo) if reach.at_high else TOLERANCE
+        if below <= allowed_below and above <= allowed_above:
+            continue
+        parts = []
+        if below > TOLERANCE:
+            parts.append(f"down to {reach.low:.3g}{_inputs(reach.at_low)}, {below:.3g} below")
+        if above > TOLERANCE:
+            parts.append(f"up to {reach.high:.3g}{_inputs(reach.at_high)}, {above:.3g} above")
+        yield warning(
+            "W411",
+            f"this mapping reaches {' and '.join(parts)} the range [{lo:g}, {hi:g}] of {m.dof.text}:"
+            f" the motor layer clamps it there, flattening the motion; {_advice(reach)}",
+            m.span,
+        )
