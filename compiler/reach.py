@@ -78,6 +78,7 @@ class Meter:
         self.programs = Programs(plan)
         self.tau = local_time()
         self._measured: dict[tuple, Reach] = {}
+        self._table: tuple[list, ...] | None = None
 
     def channels(self, p: int) -> list[int]:
         """Input channels program p reads, through its trigger shapes too."""
@@ -161,21 +162,30 @@ class Meter:
         self.prefetch(fn for fn in (self._linear(a, d) for a, d in pairs) if fn is not None)
         return [self.mapping(a, d) for a, d in pairs]
 
+    def _programs(self, action: int, dof: int) -> tuple[int, int, int] | None:
+        """The LOW, HIGH and FUNCTION programs of that action on that DOF; None if unmapped."""
+        if self._table is None:  # the plan's tables as lists: thousands of lookups, no numpy scalars
+            plan = self.plan
+            self._table = tuple(x.tolist() for x in (plan.action_mask, plan.action_low, plan.action_high, plan.action_func))
+        mask, low, high, func = self._table
+        return (low[action][dof], high[action][dof], func[action][dof]) if mask[action][dof] else None
+
     def _linear(self, action: int, dof: int) -> int | None:
         """The FUNCTION program of a mapping with constant LOW and HIGH (the usual case:
         linear in the function, so the function's extremes say where it goes); else None."""
-        plan = self.plan
-        if not plan.action_mask[action, dof]:
+        progs = self._programs(action, dof)
+        if progs is None:
             return None
-        a, b = (self.programs.constant[int(x[action, dof])] for x in (plan.action_low, plan.action_high))
-        return int(plan.action_func[action, dof]) if a == a and b == b else None
+        constant = self.programs.constants  # NaN: not a constant
+        a, b = constant[progs[0]], constant[progs[1]]
+        return progs[2] if a == a and b == b else None
 
     def mapping(self, action: int, dof: int) -> Reach | None:
         """Where `LOW + (HIGH - LOW) * FUNCTION` of that action on that DOF goes; None if unmapped."""
-        plan = self.plan
-        if not plan.action_mask[action, dof]:
+        progs = self._programs(action, dof)
+        if progs is None:
             return None
-        lo, hi, fn = (int(x[action, dof]) for x in (plan.action_low, plan.action_high, plan.action_func))
+        lo, hi, fn = progs
         if self._linear(action, dof) is not None:
             a, b = self.programs.constant[lo], self.programs.constant[hi]
             f = self.program(fn)

@@ -46,13 +46,14 @@ def leaves_range(model, ctx):
             continue
         for m in action.maps:
             a, d = action_index.get(action.name.text), dof_index.get(m.dof.text)
-            if a is not None and d is not None and plan.action_mask[a, d]:
+            if a is not None and d is not None:
                 found.append((m, a, d))
     reaches = lowered(model, ctx).meter.mappings([(a, d) for _, a, d in found]) if found else []
+    dof_lo, dof_hi = plan.dof_lo.tolist(), plan.dof_hi.tolist()
     for (m, a, d), reach in zip(found, reaches):
         if reach is None:
             continue
-        lo, hi = float(plan.dof_lo[d]), float(plan.dof_hi[d])
+        lo, hi = dof_lo[d], dof_hi[d]
         below, above = lo - reach.low, reach.high - hi
         allowed_below = INPUT_MARGIN * (hi - lo) if reach.at_low else TOLERANCE
         allowed_above = INPUT_MARGIN * (hi - lo) if reach.at_high else TOLERANCE
