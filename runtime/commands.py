@@ -8,7 +8,6 @@ becomes is `events.events_of` (the one commands → events); their JSON form
 """
 from __future__ import annotations
 
-import json
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -141,7 +140,7 @@ INPUT_LIMIT = 1e6  # an input other than a built-in: finite and within ±1e6
 
 def _name(value: Any, what: str) -> str:
     if not isinstance(value, str) or not value.strip():
-        raise CommandRejected(f"{what} must be a non-empty string, not {json.dumps(value)}")
+        raise CommandRejected(f"{what} must be a non-empty string, not {_json(value)}")
     if len(value) > MAX_NAME:
         raise CommandRejected(f"{what} is longer than {MAX_NAME} characters")
     return value
@@ -153,7 +152,7 @@ def _is_number(value: Any) -> bool:
 
 def _number(value: Any, lo: float, hi: float, what: str) -> float:
     if not _is_number(value):
-        raise CommandRejected(f"{what} must be a number, not {json.dumps(value)}")
+        raise CommandRejected(f"{what} must be a number, not {_json(value)}")
     v = float(value)
     if not math.isfinite(v) or not lo <= v <= hi:
         raise CommandRejected(f"{what} must be in [{lo:g}, {hi:g}], not {value}")
@@ -162,7 +161,7 @@ def _number(value: Any, lo: float, hi: float, what: str) -> float:
 
 def _pair(value: Any, lo: float, hi: float, what: str, names: tuple[str, str]) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
-        raise CommandRejected(f"{what} takes a list of two numbers [{names[0]}, {names[1]}], not {json.dumps(value)}")
+        raise CommandRejected(f"{what} takes a list of two numbers [{names[0]}, {names[1]}], not {_json(value)}")
     return _number(value[0], lo, hi, f"{what} {names[0]}"), _number(value[1], lo, hi, f"{what} {names[1]}")
 
 
@@ -212,7 +211,7 @@ def parse_command(obj: Any, plan: "Plan") -> Command:
         return Tempo(value[0], float(value[1]))
     # set: [input name, value]
     if not isinstance(value, list) or len(value) != 2:
-        raise CommandRejected(f'set takes [input name, value], like {{"set": ["gaze.x", 0.3]}}, not {json.dumps(value)}')
+        raise CommandRejected(f'set takes [input name, value], like {{"set": ["gaze.x", 0.3]}}, not {_json(value)}')
     name = _name(value[0], "the input name")
     if name in plan.input_names and int(plan.input_source[plan.input_names.index(name)]) >= 0:
         source = plan.input_names[int(plan.input_source[plan.input_names.index(name)])]
@@ -241,7 +240,17 @@ def to_json(cmd: Command) -> str:
         obj = {"tempo": [cmd.action, cmd.value]}
     else:
         raise CommandError(f"not a runtime command: {cmd!r}")
+    import json
+
     return json.dumps(obj, separators=(",", ":"))
+
+
+def _json(value: Any) -> str:
+    """`value` as JSON, for a message (json is imported where commands are read or written:
+    a lint imports this module for the built-in inputs' names only)."""
+    import json
+
+    return json.dumps(value)
 
 
 def reject_constant(name: str) -> None:
@@ -251,6 +260,8 @@ def reject_constant(name: str) -> None:
 
 def from_json(text: str | bytes, plan: "Plan") -> Command:
     """One command from its JSON text, or CommandRejected (bad JSON, bad command)."""
+    import json
+
     try:
         obj = json.loads(text, parse_constant=reject_constant)
     except (ValueError, RecursionError) as e:  # not UTF-8, not JSON, nested too deep

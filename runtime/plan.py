@@ -11,7 +11,6 @@ A actions, B behaviours, F filters, S scenes, E scene events.
 from __future__ import annotations
 
 import io
-import json
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -186,6 +185,8 @@ class Plan:
                 arrays[f.name] = v
             else:
                 meta[f.name] = v
+        import json  # here: a lint lowers to a Plan, and never writes one
+
         arrays["__meta__"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)

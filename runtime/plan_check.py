@@ -11,7 +11,6 @@ or corrupt plan can only be refused, never crash, hang or reach a motor.
 from __future__ import annotations
 
 import io
-import json
 import os
 import struct
 import zlib
@@ -64,6 +63,8 @@ def read_archive(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
     raw = arrays.pop("__meta__", None)
     if raw is None or raw.dtype != np.uint8 or raw.ndim != 1:
         raise PlanError(f"{path}: not an animotion plan")
+    import json  # here: a lint lowers to a Plan, and never reads one
+
     try:
         meta = json.loads(raw.tobytes().decode("utf-8"))
     except (ValueError, RecursionError) as e:

@@ -22,9 +22,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 RECORD = textwrap.dedent(
     """
-    import atexit, json, sys
+    import atexit, sys
     out, argv = sys.argv[1], sys.argv[2:]
-    atexit.register(lambda: open(out, "w").write(json.dumps(sorted(sys.modules))))
+    atexit.register(lambda: open(out, "w").write("\\n".join(sorted(sys.modules))))  # no json: lint must not need it
     sys.argv = ["animotion", *argv]
     from animotion.cli import main
     main()
@@ -35,10 +35,10 @@ RECORD = textwrap.dedent(
 def modules_loaded(tmp_path: Path, *argv: str) -> tuple[set[str], subprocess.CompletedProcess]:
     """The modules the command loaded — less those this interpreter loads at every start
     (a site-packages `.pth` file of the machine's, e.g. a CA bundle's, may import zipfile)."""
-    record = tmp_path / "modules.json"
+    record = tmp_path / "modules.txt"
     proc = subprocess.run([sys.executable, "-c", RECORD, str(record), *argv], capture_output=True, text=True,
                           timeout=120, cwd=tmp_path)
-    return set(json.loads(record.read_text())) - at_start(tmp_path), proc
+    return set(record.read_text().splitlines()) - at_start(tmp_path), proc
 
 
 def at_start(tmp_path: Path) -> set[str]:
@@ -91,9 +91,10 @@ def test_lint_loads_no_plotting_and_no_serial(tmp_path):
     for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor", "lark", "interegular", "tomllib"):
         assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
     # what only writing a file, reading a plan or building the grammar needs (~20 ms of imports)
-    # (logging: Lark's runtime sets up its logger at its first use, which a parse never reaches)
+    # (logging: Lark's runtime sets up its logger at its first use, which a parse never reaches;
+    # json: lint lowers to a Plan but neither reads nor writes one, nor a command)
     for needed_elsewhere in ("secrets", "hashlib", "zipfile", "tempfile", "importlib.resources", "signal", "pprint",
-                             "logging"):
+                             "logging", "json"):
         assert needed_elsewhere not in mods, f"`animotion lint` imported {needed_elsewhere}"
 
 
