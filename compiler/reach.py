@@ -79,6 +79,7 @@ class Meter:
         self.tau = local_time()
         self._measured: dict[tuple, Reach] = {}
         self._table: tuple[list, ...] | None = None
+        self._keys: dict[int, tuple] = {}
 
     def channels(self, p: int) -> list[int]:
         """Input channels program p reads, through its trigger shapes too."""
@@ -201,7 +202,14 @@ class Meter:
         return self._measured[key]
 
     def _key(self, p: int) -> tuple:
-        """What program p computes: its instructions with constants and trigger sites spelled out."""
+        """What program p computes: its instructions with constants and trigger sites spelled out
+        (once per program: `prefetch` and `program` both ask)."""
+        key = self._keys.get(p)
+        if key is None:
+            key = self._keys[p] = self._spelled(p)
+        return key
+
+    def _spelled(self, p: int) -> tuple:
         plan, rows = self.plan, []
         for op, dst, a, b, c in self.programs.code[p]:
             extra = ()
