@@ -126,7 +126,9 @@ def render_runtime() -> str:
     import lark
     from lark.tools import standalone
 
-    out = [RUNTIME_HEADER, f"__version__ = {lark.__version__!r}\n\n"]
+    # annotations as strings: nothing reads them at run time, and evaluating Lark's typing
+    # generics as each class is made is ~5% of importing the runtime
+    out = [RUNTIME_HEADER, "from __future__ import annotations\n\n", f"__version__ = {lark.__version__!r}\n\n"]
     for name in standalone.EXTRACT_STANDALONE_FILES:
         with open(Path(standalone._larkdir) / name, encoding="utf-8") as f:
             code = standalone.extract_sections(f)["standalone"]
