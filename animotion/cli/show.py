@@ -22,14 +22,28 @@ from animotion.show import LEAD  # no DDS: animotion.show's own modules import c
 TRACE_ENV = "ANIMOTION_SHOW_TRACE"  # a directory: each robot writes <name>.csv of its frames (measurement)
 
 
-def _show_package():
+MISSING_EXTRA = "shows run on DDS: install the `show` extra (pip install 'animotion[show]')"
+
+
+def _require_show_extra() -> None:
+    """Fail at once, with the fix, where the `show` extra is missing: a lookup, not the import
+    (~0.2 s of CPU, which a joining robot makes while its motor process starts)."""
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec("cyclonedds") is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise AnimotionError(MISSING_EXTRA)
+
+
+def _import_dds() -> None:
+    _require_show_extra()
     try:
         import cyclonedds  # noqa: F401
-    except ImportError:
-        raise AnimotionError("shows run on DDS: install the `show` extra (pip install 'animotion[show]')") from None
-    import animotion.show as show
-
-    return show
+    except ImportError as e:  # installed, but its C library does not load
+        raise AnimotionError(f"{MISSING_EXTRA}: {e}") from None
 
 
 def _default_name(text: str) -> str:
@@ -56,7 +70,7 @@ def command(path: str, scene: str | None, show_name: str | None, duration: float
     if scene is None and duration is None:
         click.echo("no --scene: conducting live commands only, until Ctrl-C", err=True)
     plan, _ = load_program(path)
-    _show_package()
+    _import_dds()
     from animotion.show.conductor import Conductor
     from animotion.show.dds import show_topic
 
@@ -88,16 +102,17 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     from animotion.show.trace import sent_path
 
     marks = {"cli": STARTED, "join": time.monotonic()}  # from the CLI's start: its imports, the plan and the rig
-    _show_package()
+    _require_show_extra()
     robot, _, show = target.rpartition("@")
     robot = check_name(robot or _default_name(plan.robot or "robot"), "robot name")
     check_name(show, "show name")
     trace_dir = os.environ.get(TRACE_ENV)
     trace = os.path.join(trace_dir, f"{robot}.csv") if trace_dir else None
-    # The motor process before the DDS participant. On Linux it is forked (no interpreter to start: ~40 ms,
-    # not the ~0.5 s a spawned one takes) from this thread while the process has no other; elsewhere it is
-    # spawned in parallel with DDS starting. Once up, it is fed the rest pose until the robot's loop takes
-    # over, so its watchdog sees frames from the start. Its loop sends at the show's frame instants
+    # The motor process before DDS is imported: cyclonedds' import and participant then overlap the
+    # child's start. On Linux it is forked (no interpreter to start: ~40 ms, not the ~0.5 s a spawned one
+    # takes) from this thread while the process has no other; elsewhere it is spawned in parallel with DDS
+    # starting. Once up, it is fed the rest pose until the robot's loop takes over, so its watchdog sees
+    # frames from the start. Its loop sends at the show's frame instants
     # (ShowRobot aligns it); with a trace, it logs its sends.
     fork = sys.platform.startswith("linux")
     motor = MotorProcess(rig, rate, watchdog=watchdog, aligned=True, send_log=sent_path(trace) if trace else None,
@@ -105,7 +120,7 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     if fork:
         import animotion.runtime.motor.drivers  # noqa: F401  (imported here, not in the child after the fork)
 
-        motor.start()  # DriverError (e.g. a missing port): reported by run_guarded
+        motor.launch()  # forked now; its driver opens (wait_ready, below) while DDS starts here
         marks["motor"] = time.monotonic()
     rest = plan.dof_rest.astype(float)
     up, feeding = threading.Event(), threading.Event()
@@ -114,8 +129,7 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
 
     def start_and_feed() -> None:
         try:
-            if not fork:
-                motor.start()
+            motor.wait_ready() if fork else motor.start()
         except BaseException as e:  # DriverError (e.g. a missing port): reported by run_guarded, below
             failed.append(e)
             return
@@ -128,6 +142,7 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     starter = threading.Thread(target=start_and_feed, name="motor-start", daemon=True)
     starter.start()
     try:
+        _import_dds()  # while the motor process opens its driver
         from animotion.show.robot import ShowRobot
 
         marks["imports"] = time.monotonic()

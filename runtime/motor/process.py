@@ -395,6 +395,13 @@ class MotorProcess:
         self.exited = False
 
     def start(self, timeout: float = 15.0) -> "MotorProcess":
+        """Start the motor process and wait until its driver is open and its loop runs
+        (DriverError if it fails or does not say so within `timeout` s)."""
+        return self.launch().wait_ready(timeout)
+
+    def launch(self) -> "MotorProcess":
+        """Start the motor process without waiting for it (then `wait_ready()`): a show robot
+        forks it before any thread exists and starts DDS while the child opens its driver."""
         cmd_r, self._cmd = self.ctx.Pipe(duplex=False)
         self._evt, evt_w = self.ctx.Pipe(duplex=False)
         forked = self.ctx.get_start_method() == "fork"
@@ -407,6 +414,10 @@ class MotorProcess:
         cmd_r.close()
         evt_w.close()
         self._reader = EventReader(self._evt.fileno())
+        return self
+
+    def wait_ready(self, timeout: float = 15.0) -> "MotorProcess":
+        """Wait for a launched motor process to say it is ready (DriverError otherwise)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self._reader.wait(0.05):
