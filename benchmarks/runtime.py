@@ -208,6 +208,8 @@ def _render_child(filt: str, seconds: float) -> tuple[float, float]:
     """Render the pet's demo scene for `seconds` at 1 kHz in a fresh process: (seconds, peak MB)."""
     code = (
         "import resource, sys, time\n"
+        "from animotion.runtime.realtime import keep_heap\n"
+        "keep_heap()\n"  # as `animotion render` does
         "from animotion.compiler import build\n"
         "from animotion.runtime.engine import Runtime, frame_count\n"
         "plan = build('pet.act').plan\n"
