@@ -179,7 +179,8 @@ class Compositor:
         return act, presence, w, active, kappa
 
     def _plan(self, dyn: Dynamics, t: np.ndarray, memo: "_Steady", steady: bool, active: np.ndarray) -> "_Layout":
-        """The evaluation plan of a block at times t whose active actions are `active`."""
+        """The evaluation plan of a block at times t whose active actions are `active` (a new
+        one built whole: within an evaluation's stage, as measured best; foresight stages it)."""
         if steady and memo.lay is not None and t[0] >= memo.clocks_from:
             return memo.lay
         clocks, settled = self._clocks(dyn, t, memo, active)
@@ -201,12 +202,16 @@ class Compositor:
 
     def plan_key(self, dyn: Dynamics, start: float, n: int, rate: float) -> tuple | None:
         """What names the evaluation plan the n-frame block of `dyn` from time `start` will
-        use (None: it evaluates nothing).  The cheap half of `prepare`: a quiet frame may
-        do this one and `build_plan` in the next.  `dyn` is not remembered."""
+        use (None: it evaluates nothing).  The first part of `prepare`: `build_plan` of
+        the key is the second.  `dyn` is not remembered."""
+        return drain(self.plan_key_staged(dyn, start, n, rate))
+
+    def plan_key_staged(self, dyn: Dynamics, start: float, n: int, rate: float) -> Generator[None, None, tuple | None]:
+        """`plan_key` in stages (its weights'; runtime/staged.py)."""
         memo = _Steady(dyn)  # not kept: `dyn` may be hypothetical
         t = start + np.arange(n, dtype=np.float64) / rate
         steady = n > 1 and t[0] >= memo.since
-        active = drain(self._weights_staged(dyn, t, memo, steady))[3]
+        active = (yield from self._weights_staged(dyn, t, memo, steady))[3]
         if not len(active):
             return None
         return (active, self._clocks(dyn, t, memo, active)[0])
@@ -216,8 +221,12 @@ class Compositor:
         return (active.tobytes(), clocks) in self._layouts
 
     def build_plan(self, key: tuple) -> None:
-        """Build (or refresh in the cache) the plan `plan_key` named: ~0.1-0.4 ms."""
-        self._layout(*key)
+        """Build (or refresh in the cache) the plan `plan_key` named: ~0.2-1.7 ms."""
+        drain(self.build_plan_staged(key))
+
+    def build_plan_staged(self, key: tuple) -> Generator[None, None, None]:
+        """`build_plan` in stages of ~0.1 ms (a quiet frame's spare time, frame after frame)."""
+        yield from self._layout_staged(*key)
 
     def prepare(self, dyn: Dynamics, start: float, n: int, rate: float) -> None:
         """Build ahead the evaluation plan the n-frame block of `dyn` from time `start`
@@ -244,13 +253,19 @@ class Compositor:
     def _layout(self, active: np.ndarray, clocks: tuple) -> "_Layout":
         """The evaluation plan for these active actions on these clocks (cached: between
         commands every block has the same one)."""
+        return drain(self._layout_staged(active, clocks))
+
+    def _layout_staged(self, active: np.ndarray, clocks: tuple) -> Generator[None, None, "_Layout"]:
+        """`_layout`, a new plan built in stages of ~0.1 ms (a cached one at once)."""
         key = (active.tobytes(), clocks)
         lay = self._layouts.pop(key, None)
         if lay is None:
+            lay = yield from _Layout.staged(self, active, clocks)
+            self.plans_built += 1
+            # one built in between (a block's, while this one was foreseen) is the same plan
+            self._layouts.pop(key, None)
             if len(self._layouts) >= 64:  # a long live session sees many: drop the least recently used
                 del self._layouts[next(iter(self._layouts))]
-            lay = _Layout(self, active, clocks)
-            self.plans_built += 1
         self._layouts[key] = lay  # now the most recent
         return lay
 
@@ -313,6 +328,16 @@ class _Layout:
                  "low_rows", "low_evals", "high_rows", "high_evals", "dofs", "slots", "batch")
 
     def __init__(self, comp: "Compositor", active: np.ndarray, clocks: tuple) -> None:
+        drain(self._build(comp, active, clocks))
+
+    @classmethod
+    def staged(cls, comp: "Compositor", active: np.ndarray, clocks: tuple) -> Generator[None, None, "_Layout"]:
+        """`_Layout(comp, active, clocks)` in stages of ~0.1 ms: the same object."""
+        lay = cls.__new__(cls)
+        yield from lay._build(comp, active, clocks)
+        return lay
+
+    def _build(self, comp: "Compositor", active: np.ndarray, clocks: tuple) -> Generator[None, None, None]:
         index: dict[tuple, int] = {}
         self.evals: list[tuple[int, int]] = []
 
@@ -326,6 +351,8 @@ class _Layout:
         per_dof: dict[int, list[int]] = {}
         func, col, lows, highs = [], [], [], []
         for j, a in enumerate(active):
+            if j and j % 8 == 0:
+                yield
             tab = comp.actions[a]
             for i, d in enumerate(tab.dofs):
                 per_dof.setdefault(int(d), []).append(len(func))
@@ -348,7 +375,8 @@ class _Layout:
         self.high_rows = np.array([r for r, _ in at], dtype=np.intp)
         self.high_evals = np.array([e for _, e in at], dtype=np.intp)
         self.dofs = np.array(sorted(per_dof), dtype=np.intp)
-        self.batch = Batch(comp.programs, self.evals)
+        yield
+        self.batch = yield from Batch.staged(comp.programs, self.evals)
         depth = max((len(r) for r in per_dof.values()), default=0)
         self.slots = np.full((depth, len(self.dofs)), len(func), dtype=np.intp)  # that row: an exact 0
         for c, d in enumerate(self.dofs):

@@ -354,7 +354,7 @@ class Runtime:
                 if not busy and self._computed + stream.heavy == heavy and not commanded:
                     busy = self._compute_ahead(n, t0)
                 if not busy and self._computed + stream.heavy == heavy and self._foresight:  # nothing else: a plan a command may need
-                    self._foresee(n)
+                    self._foresee(n, t0)
             else:
                 y = self._stream.next()
         else:
@@ -507,27 +507,19 @@ class Runtime:
                 return False
             self._staged = (start, Staged(self._block_staged(start)))
         staged = self._staged[1]
-        # stages while the next (as long as the last) still ends within the budget: one at least
-        budget = STAGE_BUDGET * self.period
-        while True:
-            s0 = time.perf_counter()
-            if staged.advance():
-                break
-            now = time.perf_counter()
-            if now + (now - s0) - t0 > budget:
-                break
-        if staged.done:
+        if self._advance_within(staged, t0):
             self._next_block, self._staged = staged.result(), None
         return True
 
-    def _foresee(self, n: int) -> None:
+    def _foresee(self, n: int, t0: float) -> None:
         """In a quiet frame: build the evaluation plan that a Select of a behaviour not
         selected now would need (its crossfade's), so that the step taking such a command
-        in does not build it: a new plan is ~0.1-0.4 ms of that step.  Once per set of
-        selected behaviours (a Look or a Drive leaves it as it is), in halves of one frame
-        each: the hypothetical state and the plan's key, then the plan if it is not cached
-        (together they filled a 1 kHz frame).  The plans after a crossfade settles come in
-        later refills, as before.  No output changes."""
+        in does not build it: a new plan is ~0.2-1.7 ms of that step.  Once per set of
+        selected behaviours (a Look or a Drive leaves it as it is), one behaviour after the
+        other, each in stages (`_foresee_staged`) while this step is under STAGE_BUDGET of
+        a frame (started at perf_counter `t0`): at 1 kHz a stage or two a frame (a big plan
+        built whole filled a frame), at 100 Hz a whole plan in one.  The plans after a
+        crossfade settles come in later refills, as before.  No output changes."""
         if self._foreseen is None:  # after a command: the state it left
             t = n / self.rate
             state = self.timeline.state_at(t)
@@ -538,16 +530,18 @@ class Runtime:
                     if state.act.target[b] <= 0.0 and (base, b) not in self._foreseen_done]
             self._foreseen = (state, base, todo, t, None)
             return
-        state, base, todo, t, key = self._foreseen
-        if key is not None:  # the second half: the plan the first one named
-            self._foreseen = (state, base, todo, t, None)
-            if not self.compositor.has_plan(key):
-                self.compositor.build_plan(key)
-            return
-        if not todo:
-            return
-        b = todo.pop(0)
-        self._foreseen_done.add((base, b))
+        state, base, todo, t, job = self._foreseen
+        if job is None:
+            if not todo:
+                return
+            b = todo.pop(0)
+            self._foreseen_done.add((base, b))
+            job = Staged(self._foresee_staged(state, t, b))
+        self._foreseen = (state, base, todo, t, None if self._advance_within(job, t0) else job)
+
+    def _foresee_staged(self, state, t: float, b: int) -> Generator[None, None, None]:
+        """The plan a Select of behaviour `b` at time `t` would lead to, built if not cached:
+        the hypothetical state, the plan's key, the plan, in stages."""
         try:
             events = self._resolve(C.Select(self.plan.behaviour_names[b]), t)
         except CommandError:  # not one a Select can name: nothing to foresee
@@ -555,9 +549,24 @@ class Runtime:
         hypo = state.copy()  # the state a Select of b would lead to
         for ev in events:
             hypo.apply(ev)
-        key = self.compositor.plan_key(hypo, t + self.period, self.block, self.rate)
+        yield
+        key = yield from self.compositor.plan_key_staged(hypo, t + self.period, self.block, self.rate)
         if key is not None and not self.compositor.has_plan(key):
-            self._foreseen = (state, base, todo, t, key)
+            yield
+            yield from self.compositor.build_plan_staged(key)
+
+    def _advance_within(self, staged: Staged, t0: float) -> bool:
+        """Advance `staged` while the next stage (as long as the last) still ends within
+        STAGE_BUDGET of this frame (the step began at perf_counter `t0`): one stage at least.
+        True when it is done."""
+        budget = STAGE_BUDGET * self.period
+        while True:
+            s0 = time.perf_counter()
+            if staged.advance():
+                return True
+            now = time.perf_counter()
+            if now + (now - s0) - t0 > budget:
+                return False
 
     def command(self, cmd: C.Command) -> None:
         """Apply a live command: at the time of the last frame returned, or at high rates

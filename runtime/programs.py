@@ -29,6 +29,7 @@ _K_OF = {"binary": _K_BINARY, "unary": _K_UNARY, "time": _K_TIME, "input": _K_IN
 # a time costs ~nothing, a noise lookup ~12 µs, a trigger (its events and shape) ~30 µs.
 _WEIGHT = {_K_CONST: 0, _K_TIME: 0, _K_INPUT: 0, _K_NOISE: 8, _K_TRIGGER: 20, _K_KEYS: 12}
 STAGE_WEIGHT = 48  # ~70 µs of nodes between pauses
+BUILD_STAGE = 8  # programs numbered between pauses of a staged build (~0.1 ms)
 
 
 class Programs:
@@ -135,6 +136,17 @@ class Batch:
     """
 
     def __init__(self, programs: Programs, evals: list[tuple[int, int]]) -> None:
+        drain(self._build(programs, evals))
+
+    @classmethod
+    def staged(cls, programs: Programs, evals: list[tuple[int, int]]) -> Generator[None, None, "Batch"]:
+        """`Batch(programs, evals)` built in stages of ~0.1 ms (a plan built ahead in a live
+        frame's spare time: a big one is ~1 ms of numbering): the same object."""
+        batch = cls.__new__(cls)
+        yield from batch._build(programs, evals)
+        return batch
+
+    def _build(self, programs: Programs, evals: list[tuple[int, int]]) -> Generator[None, None, None]:
         self.programs = programs
         numbers: dict[tuple, int] = {}
         nodes: list[list] = []
@@ -149,7 +161,9 @@ class Batch:
 
         self.outputs: list[int] = []
         constant = programs.constants
-        for j, p in evals:
+        for e, (j, p) in enumerate(evals):
+            if e and e % BUILD_STAGE == 0:
+                yield
             c = constant[p]
             if c == c:
                 self.outputs.append(number(("const", float(c)), [_K_CONST, None, 0, float(c), 0, 0]))
@@ -172,6 +186,7 @@ class Batch:
                     args = (reg[a], reg.get(b, -1) if kind != _K_UNARY else -1, reg.get(cc, -1) if kind == _K_TERNARY else -1)
                     reg[dst] = number((kind, fn) + args, [kind, fn, 0, *args])
             self.outputs.append(reg[programs.out[p]])
+        yield
         # noise of one argument in several tables: the first lookup does all of them
         first: dict[int, list] = {}
         keep = []

@@ -19,7 +19,7 @@ def _session(plan, foresee: bool, monkeypatch) -> tuple[np.ndarray, list[int]]:
     """1 kHz, filter on, a Select or a Look every 150 ms; per command, the plans its step built."""
     with monkeypatch.context() as m:
         if not foresee:
-            m.setattr(Runtime, "_foresee", lambda self, n: None)
+            m.setattr(Runtime, "_foresee", lambda self, n, t0: None)
         rt = Runtime(plan, rate=1000.0, behaviour="CALM", filter="NERVOUS")
         rt.prime()
         out, built = [], []

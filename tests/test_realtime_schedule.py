@@ -31,7 +31,7 @@ def test_no_step_evaluates_at_once_or_does_two_pieces_of_work(pet):
     step, depth = [0], [0]
     seen = collections.Counter()
     at_once: list[int] = []
-    staged, layout = rt.compute_staged, rt.compositor._layout
+    staged, layout_staged = rt.compute_staged, rt.compositor._layout_staged
 
     def counted_evaluation(t, out=None, before=None):
         began = step[0]
@@ -47,13 +47,18 @@ def test_no_step_evaluates_at_once_or_does_two_pieces_of_work(pet):
         return result
 
     plans = [0]
+    builds: list[tuple[int, int]] = []  # (step it began in, step it was done in) of each new plan
 
-    def counted_layout(active, clocks):
-        if depth[0] == 0 and (active.tobytes(), clocks) not in rt.compositor._layouts:
-            plans[0] += 1  # a plan built on its own (foresight), not inside an evaluation
-        return layout(active, clocks)
+    def counted_layout_staged(active, clocks):
+        new, began, alone = (active.tobytes(), clocks) not in rt.compositor._layouts, step[0], depth[0] == 0
+        lay = yield from layout_staged(active, clocks)
+        if new:
+            builds.append((began, step[0]))
+            if alone:
+                plans[0] += 1  # a plan built on its own (foresight), not inside an evaluation
+        return lay
 
-    rt.compute_staged, rt.compositor._layout = counted_evaluation, counted_layout
+    rt.compute_staged, rt.compositor._layout_staged = counted_evaluation, counted_layout_staged
     rng = np.random.default_rng(3)
     moods = ["HAPPY", "CALM", "NERVOUS", "SURPRISED", "SLEEPY", "AFRAID"]
     for i in range(4000):
@@ -73,8 +78,36 @@ def test_no_step_evaluates_at_once_or_does_two_pieces_of_work(pet):
         seen["plans"] += plans[0]
         assert np.isfinite(y).all()
     assert at_once == [], at_once  # every block and every fetch of the look-ahead was spread
+    # new plans were built in stages, spread over the steps' spare time (a big one is ~1.7 ms
+    # of work: a step runs the stages that fit STAGE_BUDGET of its frame, so small ones fit one)
+    assert sum(done > began for began, done in builds) >= 10, builds
     # the work was there to be spread: blocks, rebuild fetches, foreseen plans, switches
     assert seen["spread"] > 300 and seen["plans"] > 10 and seen["switches"] >= 30, seen
+
+
+def test_a_plan_built_in_stages_pauses_every_few_programs_and_is_the_plan_built_at_once(pet):
+    """Compositor.build_plan_staged pauses at least every BUILD_STAGE programs (and every 8
+    actions), and what it builds is what `_Layout(...)` builds at once: the same evaluations,
+    rows, slots and merged program nodes."""
+    from animotion.runtime.compositor import _Layout
+    from animotion.runtime.programs import BUILD_STAGE
+    from animotion.runtime.staged import Staged
+
+    rt = Runtime(pet, rate=1000.0, behaviour="CALM", filter="NERVOUS")
+    comp = rt.compositor
+    active = np.arange(pet.n_actions, dtype=np.intp)  # every action: the biggest plan this program has
+    key = (active, tuple((1.0, 1) for _ in active))
+    assert not comp.has_plan(key)
+    job = Staged(comp.build_plan_staged(key))
+    while not job.advance():
+        pass
+    assert comp.has_plan(key)
+    lay = comp._layouts[(active.tobytes(), key[1])]
+    whole = _Layout(comp, active, key[1])
+    assert job.stages >= len(lay.evals) // BUILD_STAGE + len(active) // 8, (job.stages, len(lay.evals))
+    assert lay.evals == whole.evals and lay.batch.nodes == whole.batch.nodes and lay.batch.outputs == whole.batch.outputs
+    for name in ("func", "col", "low", "span", "var_rows", "low_rows", "low_evals", "high_rows", "high_evals", "dofs", "slots"):
+        assert np.array_equal(getattr(lay, name), getattr(whole, name), equal_nan=True), name
 
 
 UNFILTERED = """
