@@ -3,11 +3,29 @@ from __future__ import annotations
 
 import gc
 import os
+from functools import cache
 
 # glibc's mallopt parameters (malloc.h)
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 KEEP_MMAP_ABOVE = 32 << 20  # bytes: blocks this big still get their own mapping (glibc's own ceiling)
 KEEP_TRIM_ABOVE = 512 << 20  # bytes: free memory at the heap's top beyond this goes back to the kernel
+
+
+@cache
+def libc():
+    """This process's C library through ctypes, errno kept (the motor clock's sleeps and
+    timer slack, the allocator's settings): one loader for every call into it."""
+    import ctypes
+
+    return ctypes.CDLL(None, use_errno=True)
+
+
+def is_glibc() -> bool:
+    """Whether this process runs on glibc (whose allocator `keep_heap` tunes)."""
+    try:
+        return bool(os.confstr("CS_GNU_LIBC_VERSION"))
+    except (AttributeError, ValueError, OSError):  # not glibc, or no confstr (Windows)
+        return False
 
 
 def keep_heap() -> bool:
@@ -21,15 +39,10 @@ def keep_heap() -> bool:
     allocates after one that freed pays the faults inside its budget.  This sets both
     thresholds high (the usual recipe for a real-time process); the peak memory is unchanged.
     Returns whether it applied (glibc only; elsewhere the allocator is left as it is)."""
-    try:
-        if not os.confstr("CS_GNU_LIBC_VERSION"):
-            return False
-    except (AttributeError, ValueError, OSError):  # not glibc, or no confstr (Windows)
+    if not is_glibc():
         return False
-    import ctypes
-
-    libc = ctypes.CDLL(None)
-    return bool(libc.mallopt(_M_MMAP_THRESHOLD, KEEP_MMAP_ABOVE)) and bool(libc.mallopt(_M_TRIM_THRESHOLD, KEEP_TRIM_ABOVE))
+    c = libc()
+    return bool(c.mallopt(_M_MMAP_THRESHOLD, KEEP_MMAP_ABOVE)) and bool(c.mallopt(_M_TRIM_THRESHOLD, KEEP_TRIM_ABOVE))
 
 
 def freeze_heap() -> None:

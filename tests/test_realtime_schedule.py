@@ -16,6 +16,7 @@ import pytest
 from animotion.compiler import build
 from animotion.runtime import commands as C
 from animotion.runtime.engine import Runtime
+from animotion.runtime.realtime import is_glibc
 
 
 @pytest.fixture(scope="module")
@@ -187,16 +188,7 @@ def test_a_live_session_freezes_its_heap_out_of_the_collectors_reach():
     assert before > 10_000 and frozen >= 0.9 * before and left < 0.01 * before, out
 
 
-def _glibc() -> bool:
-    import os
-
-    try:
-        return bool(os.confstr("CS_GNU_LIBC_VERSION"))
-    except (AttributeError, ValueError, OSError):
-        return False
-
-
-@pytest.mark.skipif(not _glibc(), reason="keep_heap() tunes glibc's allocator; elsewhere it does nothing")
+@pytest.mark.skipif(not is_glibc(), reason="keep_heap() tunes glibc's allocator; elsewhere it does nothing")
 def test_keep_heap_reuses_freed_blocks_without_page_faults_and_still_returns_huge_ones():
     """glibc maps each big block on its own and trims the heap's top when over twice its
     threshold is free, so the temporaries a frame or a render block frees together are faulted

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..realtime import libc
+
 # ---------------------------------------------------------------- scheduling
 
 PR_SET_TIMERSLACK = 29  # <linux/prctl.h>
@@ -45,20 +47,13 @@ class Scheduling:
         return self.note
 
 
-def _libc():
-    import ctypes
-    import ctypes.util
-
-    return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-
-
 def set_timer_slack(ns: int) -> bool:
     """prctl(PR_SET_TIMERSLACK): how late the kernel may fire this thread's timers
     to batch wake-ups (50 µs by default; a real-time thread has none)."""
     if not sys.platform.startswith("linux"):
         return False
     try:
-        return _libc().prctl(PR_SET_TIMERSLACK, int(ns), 0, 0, 0) == 0
+        return libc().prctl(PR_SET_TIMERSLACK, int(ns), 0, 0, 0) == 0
     except (OSError, AttributeError):
         return False
 
@@ -86,7 +81,7 @@ class _AbsoluteSleep:
     def __init__(self):
         import ctypes
 
-        self._fn = _libc().clock_nanosleep
+        self._fn = libc().clock_nanosleep
         self._ts_type = type("timespec", (ctypes.Structure,), {"_fields_": [("s", ctypes.c_long), ("ns", ctypes.c_long)]})
         self._ts = self._ts_type()
         self._ref = ctypes.byref(self._ts)
