@@ -36,7 +36,7 @@ def reserved() -> tuple[str, ...]:
     return tuple(sorted(m.group(1).split("|")))
 
 
-from .messages import STATEMENT_KEYWORDS as STATEMENTS  # noqa: E402 — the statement words, kept there for messages
+from .recovery import STATEMENT_KEYWORDS as STATEMENTS  # noqa: E402 — the statement words, kept there for recovery
 
 __all__ = ["EVENTS", "STATEMENTS", "keywords", "reserved"]
 

@@ -13,8 +13,7 @@ import unicodedata
 from animotion.diagnostics import Diagnostic, Span, error
 from animotion.grammar.lark_standalone import Token, UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
-STATEMENT_KEYWORDS = ("import", "robot", "input", "noise", "function", "action", "behaviour", "inhibit", "need", "filter", "scene")
-RENAMED_STATEMENTS = {"drive": "need"}  # old spelling: new one (a located error says so: E110)
+from .recovery import RENAMED_STATEMENTS, STATEMENT_KEYWORDS
 
 _DESCRIBE = {
     "NAME": "a name",

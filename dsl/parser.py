@@ -2,46 +2,69 @@
 from __future__ import annotations
 
 from functools import cache
+from typing import TYPE_CHECKING
 
 from animotion.diagnostics import Diagnostic, Span, error
 from animotion.grammar import tables
-from animotion.grammar.lark_standalone import Lark, UnexpectedInput
 
 from . import ast
-from .messages import Vocabulary, syntax_diagnostic
+from .lalr import Unparsed, lean
 from .recovery import split_statements, statement_name
 from .source import MAX_LINE, blank_long_lines, normalize_newlines
-from .transform import Built, TooDeep, building
+from .transform import TooDeep, building, built_class
+
+if TYPE_CHECKING:
+    from animotion.grammar.lark_standalone import Lark
 
 
 @cache
 def grammar() -> Lark:
-    """The LALR parser, once per process: the committed tables, loaded by the committed
+    """Lark's LALR parser, once per process: the committed tables, loaded by the committed
     standalone runtime (no `lark` import) when they match the packaged grammar and were
     written by the same Lark; else built from the grammar by the lark package (slow).
-    Its trees are `transform.Built`: the AST is made during the parse."""
+    Its trees are `transform.Built`: the AST is made during the parse. A parse runs the
+    lean parser (`dsl/lalr.py`) and comes here only for a syntax error's context."""
     from animotion.grammar import act_tables, lark_standalone
+    from animotion.grammar.lark_standalone import Lark
 
     text = tables.grammar_text()
     if act_tables.GRAMMAR == text and act_tables.LARK_VERSION == lark_standalone.__version__:
         # the loader Lark's standalone parsers call (Lark_StandAlone), with our tree class
-        return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO, tree_class=Built)
+        return Lark._load_from_dict(act_tables.DATA, act_tables.MEMO, tree_class=built_class())
     # a fresh strict build, serialized and loaded the same way: the same classes of tokens,
     # trees and errors whichever path made the parser
     data, memo = tables.serialized(text)
-    return Lark._load_from_dict(data, memo, tree_class=Built)
+    return Lark._load_from_dict(data, memo, tree_class=built_class())
 
 
 @cache
-def _vocabulary() -> Vocabulary:
+def _vocabulary():
+    from .messages import Vocabulary
+
     return Vocabulary(grammar().terminals)
+
+
+def _syntax_error() -> type[Exception]:
+    """Lark's syntax error class: an `except` clause evaluates it only when something is raised,
+    so a parse without errors never imports Lark's runtime."""
+    from animotion.grammar.lark_standalone import UnexpectedInput
+
+    return UnexpectedInput
 
 
 def _parse_piece(text: str, path: str, line_offset: int) -> tuple[tuple[ast.Decl, ...], Diagnostic | None]:
     try:
         with building(path, line_offset) as conv:
-            tree = grammar().parse(text)
-    except UnexpectedInput as e:
+            parser = lean()
+            try:
+                if parser is None:  # stale lean tables (a grammar being edited): Lark's parser
+                    raise Unparsed
+                tree = parser.parse(text, conv)
+            except Unparsed:  # a syntax error: Lark's parser finds it again, with its context
+                tree = grammar().parse(text)
+    except _syntax_error() as e:
+        from .messages import syntax_diagnostic
+
         return (), syntax_diagnostic(e, text, path, _vocabulary(), line_offset)
     except TooDeep:
         line, col = _first_token(text)

@@ -11,7 +11,8 @@ import re
 
 from animotion.records import Frozen, _set
 
-from .messages import RENAMED_STATEMENTS, STATEMENT_KEYWORDS
+STATEMENT_KEYWORDS = ("import", "robot", "input", "noise", "function", "action", "behaviour", "inhibit", "need", "filter", "scene")
+RENAMED_STATEMENTS = {"drive": "need"}  # old spelling: new one (a located error says so: E110)
 
 # Patterns only a file with syntax errors needs: compiled at their first use (re caches them), not at every start
 _START = r"^[ \t]*(?:" + "|".join(STATEMENT_KEYWORDS + ("behavior", *RENAMED_STATEMENTS)) + r")(?![A-Za-z0-9_.])"

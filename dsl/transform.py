@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import re
 import threading
+from functools import cache
 
 from animotion.diagnostics import Span
-from animotion.grammar.lark_standalone import Token, Tree
 
 from . import ast
 
@@ -47,6 +47,47 @@ class TooDeep(Exception):
     """An expression nested more than MAX_DEPTH levels."""
 
 
+class Token:
+    """A terminal as the rule methods see it (Lark's tokens are copied to these): its kind, its
+    text and where it starts and ends (1-based lines and columns; the end column is past it)."""
+
+    __slots__ = ("type", "value", "line", "column", "end_line", "end_column")
+
+    @classmethod
+    def of(cls, tok) -> Token:
+        new = object.__new__(cls)
+        new.type, new.value, new.line, new.column = tok.type, tok.value, tok.line, tok.column
+        new.end_line, new.end_column = tok.end_line, tok.end_column
+        return new
+
+    def __eq__(self, other) -> bool:
+        return type(other) is Token and (self.type, self.value) == (other.type, other.value)
+
+    def __hash__(self) -> int:
+        return hash((self.type, self.value))
+
+    def __repr__(self) -> str:
+        return f"Token({self.type!r}, {self.value!r})"
+
+
+class Node:
+    """A rule's node in the lean parse (`dsl/lalr.py`), its children converted as it is made.
+    Its positions are Lark's `meta` (it is its own `meta`): unset (None) while `empty`; the
+    `container_*` span, where set, also covers the brackets of a `?rule` it stands for."""
+
+    __slots__ = ("data", "children", "depth", "empty", "line", "column", "end_line", "end_column",
+                 "container_line", "container_column", "container_end_line", "container_end_column")
+
+    def __init__(self, data: str, children: list, depth: int) -> None:
+        self.data, self.children, self.depth, self.empty = data, children, depth, True
+        self.line = self.column = self.end_line = self.end_column = None
+        self.container_line = self.container_column = self.container_end_line = self.container_end_column = None
+
+    @property
+    def meta(self) -> Node:
+        return self
+
+
 class ToAst:
     """The rule methods `(meta, children) -> AST`, for one source `path`."""
 
@@ -54,7 +95,7 @@ class ToAst:
         self.path = path
         self.off = line_offset  # when a recovered statement is parsed on its own
 
-    def root(self, tree: Tree):
+    def root(self, tree):
         """The AST of the parser's root node (its children are AST already)."""
         return _node(self, tree)
 
@@ -63,11 +104,11 @@ class ToAst:
             return Span.point(self.path, self.off + 1)
         return Span(self.path, meta.line + self.off, meta.column, meta.end_line + self.off, meta.end_column)
 
-    def _tok(self, tok: Token) -> Span:
+    def _tok(self, tok) -> Span:
         return Span(self.path, tok.line + self.off, tok.column, tok.end_line + self.off, tok.end_column)
 
     # ------------------------------------------------------------ leaves
-    def __default_token__(self, tok: Token):
+    def __default_token__(self, tok):
         kind = tok.type
         if kind == "NAME":
             return ast.Name(_BLANKS.sub(" ", tok.value), self._tok(tok))
@@ -82,7 +123,8 @@ class ToAst:
             return ast.InputRef(tok.value, self._tok(tok))
         if kind == "TIME":
             return ast.Time(self._tok(tok))
-        return tok  # keywords kept as tokens: DOF_KIND, FILTERED, BEHAVIOUR, NONE
+        # keywords kept as tokens (DOF_KIND, FILTERED, BEHAVIOUR, NONE, LOOP): ours, from either parser
+        return tok if type(tok) is Token else Token.of(tok)
 
     # ------------------------------------------------------------ expressions
     def neg(self, meta, children):
@@ -107,7 +149,7 @@ class ToAst:
 
     def keys(self, meta, children):
         keys = tuple(c for c in children if isinstance(c, ast.Key))
-        loop = any(isinstance(c, Token) and c.type == "LOOP" for c in children)
+        loop = any(type(c) is Token and c.type == "LOOP" for c in children)
         return ast.Keys(keys, loop, self._span(meta))
 
     def key(self, meta, children):
@@ -287,36 +329,55 @@ _current = threading.local()  # the ToAst of the parse running in this thread
 _DEFAULT = ToAst("<string>")
 
 
-def _node(conv: ToAst, tree: Tree):
+def _node(conv: ToAst, tree):
     f = _RULES.get(tree.data)
     if f is None:  # no method: a plain tree of converted children, as Lark's Transformer gives
-        return Tree(tree.data, tree.children, tree.meta)
+        return Node(tree.data, tree.children, getattr(tree, "depth", 0))
     return f(conv, tree.meta, tree.children)
 
 
-class Built(Tree):
-    """The parser's tree class: its children are already AST (see the module docstring)."""
+def convert(conv: ToAst, children: list) -> tuple[list, int]:
+    """A new node's children as AST (nodes by their rule's method, tokens as leaves), and the
+    node's depth (E106 past MAX_DEPTH): for the lean parser's `Node`s and Lark's `Built`s alike."""
+    depth = 0
+    out = []
+    for c in children:
+        if isinstance(c, _TREES):
+            if c.depth > depth:
+                depth = c.depth
+            c = _node(conv, c)
+        elif isinstance(c, _TOKENS):
+            c = conv.__default_token__(c)
+        out.append(c)
+    if depth >= MAX_DEPTH:
+        raise TooDeep()
+    return out, depth + 1
 
-    def __init__(self, data: str, children: list, meta=None):
-        if data[0] == "_":  # an inlined rule, spliced into its parent's children: the parent
-            super().__init__(data, children, meta)  # converts them, so tokens keep their positions
-            self.depth = 0  # never read: a spliced node's children count for the parent
-            return
-        conv = getattr(_current, "conv", None) or _DEFAULT
-        depth = 0
-        out = []
-        for c in children:
-            if isinstance(c, Built):
-                if c.depth > depth:
-                    depth = c.depth
-                c = _node(conv, c)
-            elif isinstance(c, Token):
-                c = conv.__default_token__(c)
-            out.append(c)
-        if depth >= MAX_DEPTH:
-            raise TooDeep()
-        super().__init__(data, out, meta)
-        self.depth = depth + 1
+
+# the node and token classes of the parsers loaded: Lark's join them when its parser is (built_class)
+_TREES: tuple[type, ...] = (Node,)
+_TOKENS: tuple[type, ...] = (Token,)
+
+
+@cache
+def built_class() -> type:
+    """The tree class Lark's parser is loaded with (the fallback path: `dsl/parser.py`): its
+    children are already AST, converted as Lark makes each node."""
+    global _TREES, _TOKENS
+    from animotion.grammar.lark_standalone import Token as LarkToken
+    from animotion.grammar.lark_standalone import Tree
+
+    class Built(Tree):
+        def __init__(self, data: str, children: list, meta=None):
+            if data[0] == "_":  # an inlined rule, spliced into its parent's children: the parent
+                super().__init__(data, children, meta)  # converts them, so tokens keep their positions
+                self.depth = 0  # never read: a spliced node's children count for the parent
+                return
+            out, self.depth = convert(getattr(_current, "conv", None) or _DEFAULT, children)
+            super().__init__(data, out, meta)
+
+    _TREES, _TOKENS = (Node, Built), (Token, LarkToken)
+    return Built
 
 
 class building:  # noqa: N801 - used as a `with` statement's verb

@@ -46,6 +46,15 @@ def build_strict(text: str | None = None):
     return Lark(grammar_text() if text is None else text, **OPTIONS)
 
 
+def canonical_data(text: str) -> tuple[dict, dict]:
+    """(data, memo) of a strict build, canonically numbered, as act_tables.py holds them."""
+    data, memo = serialized(text)
+    # the options that only describe how this build was invoked are not the parser's
+    data["options"] = {k: v for k, v in data["options"].items() if k not in ("import_paths", "source_path")}
+    data["parser"]["parser"] = canonical_table(data["parser"]["parser"])
+    return data, memo
+
+
 def render(text: str | None = None) -> str:
     """The source of `act_tables.py` for the grammar `text` (default: the packaged one)."""
     import pprint  # here: every parse imports this module, only a build writes tables
@@ -53,10 +62,7 @@ def render(text: str | None = None) -> str:
     import lark
 
     text = grammar_text() if text is None else text
-    data, memo = serialized(text)
-    # the options that only describe how this build was invoked are not the parser's
-    data["options"] = {k: v for k, v in data["options"].items() if k not in ("import_paths", "source_path")}
-    data["parser"]["parser"] = canonical_table(data["parser"]["parser"])
+    data, memo = canonical_data(text)
     return (
         HEADER
         + f"GRAMMAR = {text!r}\n"
@@ -111,6 +117,163 @@ def serialized(text: str | None = None) -> tuple[dict, dict]:
     from lark.lexer import TerminalDef
 
     return build_strict(text).memo_serialize([TerminalDef, Rule])
+
+
+def render_lean(text: str | None = None) -> str:
+    """The source of `act_lean.py`: the same parser, as the plain tables `dsl/lalr.py` runs.
+
+    Read from the standalone runtime's own objects, loaded from the canonical data (so the
+    states are act_tables.py's): the terminals in its scanner's order with the characters
+    each can start with, each state's terminal set (its contextual lexer's), the actions,
+    and for each rule what Lark's tree builder does with its children (which to keep or
+    splice, the placeholders, whether a single child stands for the rule). A Lark whose
+    builder is made otherwise fails here, at build time, not in a parse."""
+    import pprint
+
+    from . import lark_standalone as ls
+
+    text = grammar_text() if text is None else text
+    data, memo = canonical_data(text)
+    lark = ls.Lark._load_from_dict(data, memo)
+    frontend = lark.parser
+    contextual = frontend.lexer
+    root = contextual.root_lexer
+    # the lean lexer runs one scanner for every state: right only where no string terminal is
+    # also matched by a regex terminal (Lark then retypes it, state by state), and no callbacks
+    for lexer in [root, *contextual.lexers.values()]:
+        kept, unless = ls._create_unless(lexer.terminals, lexer.g_regex_flags, lexer.re, lexer.use_bytes)
+        if unless or len(kept) != len(lexer.terminals) or lexer.user_callbacks:
+            raise AssertionError("terminals Lark retypes or calls back: the lean lexer cannot run them")
+    terminals = [(t.name, t.pattern.to_regexp(), "".join(sorted(first_chars(t.pattern.to_regexp()))))
+                 for t in root.terminals]
+    sets: dict[tuple[str, ...], int] = {}
+    accepts = {}
+    for state, sub in sorted(contextual.lexers.items()):
+        names = tuple(sorted(t.name for t in sub.terminals))
+        accepts[state] = sets.setdefault(names, len(sets))
+    table = frontend.parser._parse_table
+    callbacks = frontend.parser.parser.callbacks
+    rules: list = []
+    rule_id: dict = {}
+    states = {}
+    for state in sorted(table.states):
+        row = {}
+        for sym, (action, arg) in sorted(table.states[state].items()):
+            if action is ls.Shift:
+                row[sym] = arg
+                continue
+            if arg not in rule_id:
+                rule_id[arg] = len(rules)
+                rules.append((arg.origin.name, len(arg.expansion), builder_spec(callbacks[arg], len(arg.expansion))))
+            row[sym] = -1 - rule_id[arg]
+        states[state] = row
+    start = frontend.parser_conf.start[0]
+    fields = {
+        "GRAMMAR": text,
+        "LARK_VERSION": ls.__version__,
+        "TERMINALS": terminals,
+        "IGNORE": tuple(sorted(root.ignore_types)),
+        "NEWLINE": tuple(sorted(root.newline_types)),
+        "SETS": list(sets),
+        "ACCEPTS": [accepts[s] for s in range(len(accepts))],
+        "RULES": rules,
+        "STATES": [states[s] for s in range(len(states))],
+        "START": table.start_states[start],
+        "END": table.end_states[start],
+    }
+    if sorted(accepts) != list(range(len(accepts))) or sorted(states) != list(range(len(states))):
+        raise AssertionError("the canonical states are not numbered 0..n-1")
+    return HEADER + "".join(f"{k} = {pprint.pformat(v, width=120, sort_dicts=False)}\n" for k, v in fields.items())
+
+
+def builder_spec(callback, size: int):
+    """What Lark's callback for a rule of `size` symbols does, as data: None where it gives back its
+    one child as it is; else (tree name, [(child index, splice it, placeholders before)],
+    placeholders after, a single kept child stands for the rule)."""
+    from functools import partial
+
+    from . import lark_standalone as ls
+
+    if not isinstance(callback, ls.PropagatePositions) or callback.node_filter is not None:
+        raise AssertionError(f"unexpected tree builder {callback!r}")
+    f = callback.node_builder
+    include, tail = [(i, False, 0) for i in range(size)], 0
+    if isinstance(f, (ls.ChildFilterLALR, ls.ChildFilterLALR_NoPlaceholders)):
+        if type(f) is ls.ChildFilterLALR:
+            include, tail = [tuple(x) for x in f.to_include], f.append_none
+        else:
+            include = [(i, expand, 0) for i, expand in f.to_include]
+        f = f.node_builder
+    elif isinstance(f, ls.ChildFilter):
+        raise AssertionError(f"unexpected child filter {f!r}")
+    expand1 = type(f) is ls.ExpandSingleChild
+    if expand1:
+        f = f.node_builder
+    if not (isinstance(f, partial) and len(f.args) == 1 and not f.keywords):
+        raise AssertionError(f"unexpected tree constructor {f!r}")
+    if expand1 and size == 1 and include == [(0, False, 0)] and not tail:
+        return None
+    return (f.args[0], include, tail, expand1)
+
+
+def first_chars(pattern: str) -> set[str]:
+    """The ASCII characters a match of `pattern` can start with, and "\\x80" where it may start
+    with any other: a superset, from Python's own parse of the pattern (an unknown op: all)."""
+    import re._constants as c
+    import re._parser as sre
+
+    other = "\x80"
+    everything = {chr(i) for i in range(0x80)} | {other}
+
+    def char(code: int) -> set[str]:
+        return {chr(code)} if code < 0x80 else {other}
+
+    def seq(items) -> tuple[set[str], bool]:  # (first characters, may match the empty string)
+        out: set[str] = set()
+        for op, av in items:
+            if op in (c.ASSERT, c.ASSERT_NOT, c.AT):  # zero width: the next item decides (a superset)
+                continue
+            if op is c.LITERAL:
+                return out | char(av), False
+            if op is c.IN:
+                got: set[str] = set()
+                for kind, arg in av:
+                    if kind is c.LITERAL:
+                        got |= char(arg)
+                    elif kind is c.RANGE:
+                        got |= {chr(x) for x in range(arg[0], min(arg[1], 0x7F) + 1)}
+                        if arg[1] >= 0x80:
+                            got.add(other)
+                    else:  # NEGATE, CATEGORY (\\s and \\d match past ASCII too): anything
+                        return out | everything, False
+                return out | got, False
+            if op is c.BRANCH:
+                empty = False
+                for alternative in av[1]:
+                    got, e = seq(alternative)
+                    out |= got
+                    empty = empty or e
+                if not empty:
+                    return out, False
+                continue
+            if op is c.SUBPATTERN and not av[1] and not av[2]:  # a group without inline flags
+                got, e = seq(av[3])
+                out |= got
+                if not e:
+                    return out, False
+                continue
+            if op in (c.MAX_REPEAT, c.MIN_REPEAT, c.POSSESSIVE_REPEAT):
+                low, _high, item = av
+                got, e = seq(item)
+                out |= got
+                if low > 0 and not e:
+                    return out, False
+                continue
+            return out | everything, False  # ANY, flags, back references ...: anything
+        return out, True
+
+    first, empty = seq(sre.parse(pattern))
+    return everything if empty else first
 
 
 RUNTIME_HEADER = ("# Generated by `python -m animotion.grammar.tables` with lark.tools.standalone: do not edit.\n"
@@ -193,9 +356,18 @@ def tables_path() -> Path:
 
 
 def main() -> None:
-    for name, text in (("act_tables.py", render()), ("lark_standalone.py", render_runtime())):
+    # the runtime first: the lean tables are read from it
+    for name, render_file in (("lark_standalone.py", render_runtime), ("act_tables.py", render),
+                              ("act_lean.py", render_lean)):
+        text = render_file()
         path = generated_path(name)
         path.write_bytes(text.encode("utf-8"))
+        if name == "lark_standalone.py":
+            import importlib
+
+            from . import lark_standalone
+
+            importlib.reload(lark_standalone)
         print(f"wrote {path}")
 
 

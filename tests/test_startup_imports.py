@@ -108,11 +108,12 @@ def test_a_runtimes_first_frames_load_no_masked_arrays(tmp_path):
 def test_lint_loads_no_plotting_and_no_serial(tmp_path):
     mods, proc = modules_loaded(tmp_path, "lint", str(ROOT / "library" / "pet.act"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "animotion.grammar.act_tables" in mods  # the committed tables, not a grammar build
-    # interegular is the grammar build's collision check: loading the committed tables needs none
-    # the tables load through the committed standalone runtime: no lark package at all; interegular
-    # is the grammar build's collision check, which loading the tables never runs
-    assert "animotion.grammar.lark_standalone" in mods
+    # a file without syntax errors is parsed by the lean parser from its tables: neither Lark's
+    # runtime nor its tables are loaded (nor the lark package, nor interegular, the grammar
+    # build's collision check)
+    assert "animotion.grammar.act_lean" in mods
+    for lark_part in ("animotion.grammar.lark_standalone", "animotion.grammar.act_tables", "animotion.dsl.messages"):
+        assert lark_part not in mods, f"a clean lint loaded {lark_part}"
     for heavy in ("matplotlib", "scipy", "serial", "animotion.runtime.motor", "lark", "interegular", "tomllib"):
         assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
     # what only writing a file, reading a plan or building the grammar needs (~20 ms of imports)
@@ -121,6 +122,16 @@ def test_lint_loads_no_plotting_and_no_serial(tmp_path):
     for needed_elsewhere in ("secrets", "hashlib", "zipfile", "tempfile", "importlib.resources", "signal", "pprint",
                              "logging", "json"):
         assert needed_elsewhere not in mods, f"`animotion lint` imported {needed_elsewhere}"
+
+
+def test_a_syntax_error_is_reported_through_larks_runtime(tmp_path):
+    bad = tmp_path / "bad.act"
+    bad.write_text("robot r {\n  dof A absolute\n  dof B 12\n}\n")
+    mods, proc = modules_loaded(tmp_path, "lint", str(bad))
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "bad.act:3:" in proc.stdout + proc.stderr  # located at the bad word's line
+    assert {"animotion.grammar.lark_standalone", "animotion.grammar.act_tables", "animotion.dsl.messages"} <= mods
+    assert family(mods, "lark") == [] and family(mods, "interegular") == []
 
 
 def test_a_strict_build_after_a_parse_still_checks_collisions():
