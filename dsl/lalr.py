@@ -211,8 +211,11 @@ def _build(name: str, include: list, tail: int, expand1: bool):
             for i, splice, nones in include:
                 if nones:
                     kept += [None] * nones
-                if splice:
-                    kept += children[i].children
+                if splice:  # a left-recursive list's node: take its list as it is (Lark does)
+                    if kept:
+                        kept += children[i].children
+                    else:
+                        kept = children[i].children
                 else:
                     kept.append(children[i])
             if tail:
