@@ -9,22 +9,28 @@ Columns and lines are 1-based, as in gcc and ruff. ``end_col`` is exclusive.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from functools import lru_cache
 from typing import Iterable, Mapping, Sequence
 
-from animotion.records import Record
+from animotion.records import Frozen, Record, _set
 
 
-@dataclass(frozen=True, slots=True)
-class Span:
+class Span(Frozen):
     """Where something stands in a source file."""
 
+    __slots__ = ("path", "line", "col", "end_line", "end_col")
     path: str
     line: int
     col: int
     end_line: int
     end_col: int
+
+    def __init__(self, path: str, line: int, col: int, end_line: int, end_col: int) -> None:
+        _set(self, "path", path)
+        _set(self, "line", line)
+        _set(self, "col", col)
+        _set(self, "end_line", end_line)
+        _set(self, "end_col", end_col)
 
     @staticmethod
     def point(path: str, line: int = 1, col: int = 1) -> "Span":
@@ -34,21 +40,32 @@ class Span:
         return f"{self.path}:{self.line}:{self.col}"
 
 
-@dataclass(frozen=True, slots=True)
-class Related:
+class Related(Frozen):
     """A second place a diagnostic points at ("first defined here")."""
 
+    __slots__ = ("span", "message")
     span: Span
     message: str
 
+    def __init__(self, span: Span, message: str) -> None:
+        _set(self, "span", span)
+        _set(self, "message", message)
 
-@dataclass(frozen=True, slots=True)
-class Diagnostic:
+
+class Diagnostic(Frozen):
+    __slots__ = ("severity", "code", "message", "span", "related")
     severity: str  # "error" | "warning"
     code: str  # E1xx syntax, E2xx names/imports, E3xx checks, W4xx lint, E5xx rig
     message: str
     span: Span
-    related: tuple[Related, ...] = ()
+    related: tuple[Related, ...]
+
+    def __init__(self, severity: str, code: str, message: str, span: Span, related: tuple[Related, ...] = ()) -> None:
+        _set(self, "severity", severity)
+        _set(self, "code", code)
+        _set(self, "message", message)
+        _set(self, "span", span)
+        _set(self, "related", related)
 
     @property
     def is_error(self) -> bool:

@@ -28,7 +28,6 @@ DOF, at which time, what was expected, what came out and how far off it is.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import difflib
 import io
 import os
@@ -166,9 +165,9 @@ def _relocate(d: Diagnostic, base: Path) -> Diagnostic:
         except ValueError:
             return path
 
-    span = dataclasses.replace(d.span, path=rel(d.span.path))
-    related = tuple(dataclasses.replace(r, span=dataclasses.replace(r.span, path=rel(r.span.path))) for r in d.related)
-    return dataclasses.replace(d, span=span, related=related)
+    span = d.span.replace(path=rel(d.span.path))
+    related = tuple(r.replace(span=r.span.replace(path=rel(r.span.path))) for r in d.related)
+    return d.replace(span=span, related=related)
 
 
 def lint_text(source: str, base: Path) -> str:

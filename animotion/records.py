@@ -4,8 +4,8 @@
 (and `__setattr__`/`__hash__` when frozen) for every class, at every start: ~1 ms
 a class, and a lint defines dozens. `Frozen` gives what a frozen, slotted
 dataclass gives once for all its subclasses; each subclass lists its fields in
-`__slots__` and sets them in its own `__init__` with `_set`. Classes used with
-`dataclasses.fields` / `replace` stay dataclasses.
+`__slots__` and sets them in its own `__init__` with `_set`, and `replace` makes
+a changed copy. Classes used with `dataclasses.fields` stay dataclasses.
 """
 from __future__ import annotations
 
@@ -60,6 +60,13 @@ class Frozen(_ByValue):
 
     def __reduce__(self):
         return type(self), self._values()
+
+    def replace(self, **changes: object):
+        """A copy with some fields changed (as `dataclasses.replace` gives a dataclass's)."""
+        unknown = set(changes) - set(self._names)
+        if unknown:
+            raise TypeError(f"{type(self).__name__} has no field {sorted(unknown)[0]!r}")
+        return type(self)(**{f: changes.get(f, getattr(self, f)) for f in self._names})
 
 
 class Record(_ByValue):

@@ -86,16 +86,15 @@ class Loader:
 
     def _with_library_hint(self, d, path: str):
         """A missing bare name may be a slip for a library file: say which."""
-        from dataclasses import replace
 
         from animotion.diagnostics import suggest
 
         names = sorted(p.name for p in self.library_dir.glob("*.act")) if self.library_dir.is_dir() else []
         close = suggest(os.path.basename(path), names)
         if close:
-            return replace(d, message=f"{d.message}; did you mean the library's `{close}`?")
+            return d.replace(message=f"{d.message}; did you mean the library's `{close}`?")
         if names and os.path.basename(path) == path:
-            return replace(d, message=f"{d.message} (the library has: {', '.join(names)})")
+            return d.replace(message=f"{d.message} (the library has: {', '.join(names)})")
         return d
 
     def _resolve(self, target: str, importer: str) -> str | None:

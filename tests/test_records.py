@@ -9,13 +9,15 @@ import pickle
 import numpy as np
 import pytest
 
+from animotion import diagnostics
 from animotion.compiler import checks, expressions, imports, lint, model, reach
-from animotion.diagnostics import DiagnosticBag
+from animotion.diagnostics import Diagnostic, DiagnosticBag, Related, Span
 from animotion.dsl import recovery
 from animotion.records import Frozen, Record
 from animotion.runtime import bounds, commands, events, keyframes, ops
 
-MODULES = (commands, events, ops, bounds, keyframes, reach, lint, recovery, model, imports, checks, expressions)
+MODULES = (commands, events, ops, bounds, keyframes, reach, lint, recovery, model, imports, checks, expressions,
+           diagnostics)
 CLASSES = sorted({c for m in MODULES for c in vars(m).values() if inspect.isclass(c) and c.__module__ == m.__name__
                   and issubclass(c, (Frozen, Record))} | {DiagnosticBag}, key=lambda c: c.__qualname__)
 
@@ -28,7 +30,7 @@ def test_the_converted_classes_are_all_found():
     names = {c.__name__ for c in CLASSES}
     assert {"Select", "SetFilter", "Event", "EventSpec", "OpSpec", "Bound", "Curve", "Reach", "Rule", "LintContext",
             "Chunk", "Model", "CompileResult", "Loaded", "LoweredMap", "Checked", "TriggerSite", "InputTable",
-            "ProgramTable", "DiagnosticBag"} <= names
+            "ProgramTable", "DiagnosticBag", "Span", "Related", "Diagnostic"} <= names
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
@@ -59,6 +61,22 @@ def test_frozen_records_are_hashable_values():
         del a.level
     with pytest.raises(TypeError):
         commands.Look(0.5)  # both fields are required
+
+
+def test_diagnostics_are_frozen_values_with_replace():
+    span = Span("a.act", 2, 3, 2, 7)
+    d = Diagnostic("warning", "W401", "unused", span, (Related(Span.point("b.act"), "defined here"),))
+    assert d == Diagnostic("warning", "W401", "unused", Span("a.act", 2, 3, 2, 7), d.related) and hash(d) == hash(d.replace())
+    assert repr(span) == "Span(path='a.act', line=2, col=3, end_line=2, end_col=7)" and str(span) == "a.act:2:3"
+    moved = d.replace(span=span.replace(path="c.act"), message="still unused")
+    assert (moved.span.path, moved.span.line, moved.message, moved.code, moved.related) == ("c.act", 2, "still unused", "W401", d.related)
+    assert d.span.path == "a.act"  # the original is unchanged
+    assert Diagnostic("error", "E100", "x", span).related == ()
+    with pytest.raises(TypeError):
+        d.replace(colour="red")
+    with pytest.raises(AttributeError):
+        d.code = "W402"
+    assert pickle.loads(pickle.dumps(d)) == d
 
 
 def test_pattern_matching_by_position():
