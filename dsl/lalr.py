@@ -125,77 +125,64 @@ class LeanParser:
         states = [self._start]
         values: list = []
         pos, line, line_start, end = 0, 1, 0, len(text)
-        while pos < end:
-            ch = text[pos]
-            for union in runs_at(ch) or runs_for(ch):
-                m = union.match(text, pos)
-                if m is not None:
-                    break
-            else:
-                raise Unparsed
-            kind, value = m.lastgroup, m.group()
-            state = states[-1]
-            names = accepts[state]
-            if kind not in names:
-                got = self._in_state(names, kind, text, pos)
-                if got is None:
+        last = self._end
+        while True:
+            if pos < end:
+                ch = text[pos]
+                for union in runs_at(ch) or runs_for(ch):
+                    m = union.match(text, pos)
+                    if m is not None:
+                        break
+                else:
                     raise Unparsed
-                kind, value = got
-            start, start_line, column = pos, line, pos - line_start + 1
-            pos += len(value)
-            if kind in newline:
-                n = value.count("\n")
-                if n:
-                    line += n
-                    line_start = start + value.rindex("\n") + 1
-            if kind in ignore:
-                continue
-            tok = new_token(Token)
-            tok.type, tok.value, tok.line, tok.column = kind, value, start_line, column
-            tok.end_line, tok.end_column = line, pos - line_start + 1
+                kind, value = m.lastgroup, m.group()
+                names = accepts[states[-1]]
+                if kind not in names:
+                    got = self._in_state(names, kind, text, pos)
+                    if got is None:
+                        raise Unparsed
+                    kind, value = got
+                start, start_line, column = pos, line, pos - line_start + 1
+                pos += len(value)
+                if kind in newline:
+                    n = value.count("\n")
+                    if n:
+                        line += n
+                        line_start = start + value.rindex("\n") + 1
+                if kind in ignore:
+                    continue
+                tok = new_token(Token)
+                tok.type, tok.value, tok.line, tok.column = kind, value, start_line, column
+                tok.end_line, tok.end_column = line, pos - line_start + 1
+            else:  # the end: reduce to the start symbol (Lark's tables never shift $END)
+                kind, tok = "$END", None
+            state = states[-1]
             while True:  # reduce until the token shifts
                 try:
                     act = table[state][kind]
                 except KeyError:
                     raise Unparsed from None
                 if act >= 0:
+                    if tok is None:
+                        raise Unparsed
                     states.append(act)
                     values.append(tok)
                     break
                 origin, size, build = rules[~act]
                 if build is None:  # a `?rule` of one child: the child, in the rule's place
                     state = states[-1] = table[states[-2]][origin]
-                    continue
-                if size:
-                    children = values[-size:]
-                    del states[-size:]
-                    del values[-size:]
                 else:
-                    children = []
-                values.append(build(conv, children))
-                state = table[states[-1]][origin]
-                states.append(state)
-        while True:  # the end: reduce to the start symbol
-            try:
-                act = table[states[-1]]["$END"]
-            except KeyError:
-                raise Unparsed from None
-            if act >= 0:  # Lark's tables never shift $END
-                raise Unparsed
-            origin, size, build = rules[~act]
-            if build is None:
-                states[-1] = table[states[-2]][origin]
-            else:
-                if size:
-                    children = values[-size:]
-                    del states[-size:]
-                    del values[-size:]
-                else:
-                    children = []
-                values.append(build(conv, children))
-                states.append(table[states[-1]][origin])
-            if states[-1] == self._end:
-                return values[-1]
+                    if size:
+                        children = values[-size:]
+                        del states[-size:]
+                        del values[-size:]
+                    else:
+                        children = []
+                    values.append(build(conv, children))
+                    state = table[states[-1]][origin]
+                    states.append(state)
+                if tok is None and state == last:
+                    return values[-1]
 
 
 def _position(children: list, first: bool) -> tuple[int, int] | None:
