@@ -156,14 +156,17 @@ def test_a_strict_build_after_a_parse_still_checks_collisions():
     assert "Collision between Terminals" in proc.stdout, proc.stdout
 
 
+@pytest.mark.parametrize("command", ["lint", "render"])
 @pytest.mark.parametrize("given, expected", [(None, "1"), ("2", "2")])
-def test_lint_asks_for_one_blas_thread_unless_the_user_chose(tmp_path, given, expected):
-    # OpenBLAS reads this as numpy loads; its idle worker threads were ~110 ms of a lint's CPU
+def test_every_command_asks_for_one_blas_thread_unless_the_user_chose(tmp_path, command, given, expected):
+    # OpenBLAS reads this as numpy loads; its idle worker threads were ~110 ms of CPU at every
+    # start, on the core a motor process or another robot needs: the process has no other threads
     code = textwrap.dedent(
         """
         import atexit, os, sys
-        atexit.register(lambda: print("BLAS", os.environ.get("OPENBLAS_NUM_THREADS")))
-        sys.argv = ["animotion", "lint", sys.argv[1]]
+        atexit.register(lambda: print("BLAS", os.environ.get("OPENBLAS_NUM_THREADS"),
+                                      "threads", len(os.listdir("/proc/self/task"))))
+        sys.argv = ["animotion", *sys.argv[1:]]
         from animotion.cli import main
         main()
         """
@@ -171,10 +174,15 @@ def test_lint_asks_for_one_blas_thread_unless_the_user_chose(tmp_path, given, ex
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
     if given is not None:
         env["OPENBLAS_NUM_THREADS"] = given
-    proc = subprocess.run([sys.executable, "-c", code, str(ROOT / "library" / "pet.act")], capture_output=True,
-                          text=True, timeout=120, env=env, cwd=tmp_path)
+    pet = str(ROOT / "library" / "pet.act")
+    argv = ["lint", pet] if command == "lint" else ["render", pet, "--behaviour", "CALM", "--duration", "2", "-o", str(tmp_path / "x.npz")]
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120, env=env,
+                          cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip().endswith(f"BLAS {expected}")
+    blas, threads = proc.stdout.split("BLAS ")[-1].split(" threads ")
+    assert blas == expected
+    if sys.platform.startswith("linux"):
+        assert int(threads) == int(expected)  # the main thread and OpenBLAS' workers beside it
 
 
 def test_a_lint_process_runs_the_cyclic_collector_less_often(tmp_path):

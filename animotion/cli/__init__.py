@@ -58,6 +58,7 @@ def cli() -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: usage errors exit 2, findings 1; never a traceback."""
-    from animotion.cli.common import run_guarded
+    from animotion.cli.common import one_blas_thread, run_guarded
 
+    one_blas_thread()
     sys.exit(run_guarded(cli, argv))

@@ -11,23 +11,30 @@ from animotion.diagnostics import AnimotionError, OutputError, SourceError
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
 
 
-def front_end_process() -> None:
-    """For a front-end command (lint, compile) in its own process, before anything imports numpy.
+def one_blas_thread() -> None:
+    """For every animotion process, before anything imports numpy: OpenBLAS with one thread.
 
-    Its arrays are tiny, so OpenBLAS' worker threads (one per core, started as numpy
-    loads, spinning after each call) only burn CPU: ~110 ms of a `lint pet.act` that
-    needs ~250 ms on this 2-core machine, and ~30 ms of its wall time.
+    Our arrays are small (a frame, a block of frames, a lint's sample windows), so
+    OpenBLAS' worker threads (one per core, started as numpy loads, spinning after each
+    call) only burn CPU: ~110 ms of CPU on another core at every start here (~0.27 s of
+    CPU for a 0.17 s `import numpy`), taken from the motor process, from the other robots
+    of a show and from a robot that rejoins. The user's own setting wins; in a process
+    that has numpy already (a test, the language server) it changes nothing."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def front_end_process() -> None:
+    """For a front-end command (lint, compile) in its own process.
 
     It builds a program's AST, model and diagnostics, keeps them to its end and exits:
     they are acyclic and freed by reference counting, yet every 700 new objects the
     cyclic collector walked the young ones again (and now and then all of them): ~8%
     of compiling 1000 actions. So it runs 14x less often; cycles are still collected.
-
-    The user's own settings win (OPENBLAS_NUM_THREADS, a collector switched off); in a
-    process that has numpy already (a test, the language server) it changes nothing."""
+    A collector the user switched off stays off; in a process that has numpy already
+    (a test, the language server) it changes nothing."""
     if "numpy" in sys.modules:
         return
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     import gc
 
     gen0, gen1, gen2 = gc.get_threshold()
