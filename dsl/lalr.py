@@ -71,7 +71,7 @@ class LeanParser:
         self._start, self._end = tables.START, tables.END
         self._runs: dict[str, tuple[re.Pattern, ...]] = {}
         self._unions: dict[tuple[str, ...], re.Pattern] = {}
-        self._later: dict[tuple[frozenset[str], str], list[tuple[str, re.Pattern]]] = {}
+        self._later: dict[tuple[frozenset[str], str], list[str]] = {}
 
     # ------------------------------------------------------------ lexer
     def _runs_for(self, ch: str) -> tuple[re.Pattern, ...]:
@@ -105,12 +105,12 @@ class LeanParser:
         later = self._later.get(key)
         if later is None:
             rank = self._rank[first]
-            later = self._later[key] = [(n, self._union((n,))) for n in self._order[rank + 1:] if n in names]
+            later = self._later[key] = [n for n in self._order[rank + 1:] if n in names]
         ch = text[pos]
         ch = ch if ch < OTHER else OTHER
-        for name, pattern in later:
-            if ch in self._firsts[name]:
-                m = pattern.match(text, pos)
+        for name in later:
+            if ch in self._firsts[name]:  # compiled only when it can match here
+                m = self._union((name,)).match(text, pos)
                 if m:
                     return name, m.group()
         return None
