@@ -140,6 +140,8 @@ def render_lean(text: str | None = None) -> str:
     root = contextual.root_lexer
     # the lean lexer runs one scanner for every state: right only where no string terminal is
     # also matched by a regex terminal (Lark then retypes it, state by state), and no callbacks
+    if root.g_regex_flags or root.use_bytes or root.re.__name__ != "re":
+        raise AssertionError("global regex flags, bytes or another regex module: the lean lexer compiles str patterns with re")
     for lexer in [root, *contextual.lexers.values()]:
         kept, unless = ls._create_unless(lexer.terminals, lexer.g_regex_flags, lexer.re, lexer.use_bytes)
         if unless or len(kept) != len(lexer.terminals) or lexer.user_callbacks:
