@@ -95,6 +95,43 @@ def test_console_command_end_to_end_on_garbage(files):
     assert proc.stdout.startswith("garbage.act:2:118: error[E100]: invalid UTF-8 (byte 0x80)")  # byte 128, after the \n at 10
 
 
+EXIT_HANDLER = """
+import atexit, sys
+atexit.register(lambda: print("exit handler ran", file=sys.stderr))
+sys.argv = ["animotion", *sys.argv[1:]]
+from animotion.cli import main
+main()
+"""
+
+
+@pytest.mark.parametrize("name, code", [("good.act", 0), ("warn.act", 0), ("bad.act", 1)])
+def test_a_lint_process_ends_without_teardown_yet_says_everything(capsys, files, name, code):
+    # a lint process skips the interpreter's teardown (cli.common.finish): its output is the
+    # in-process lint's, byte for byte, its exit code too, and exit handlers still run
+    rc, out, err = lint(capsys, name)
+    proc = subprocess.run([sys.executable, "-c", EXIT_HANDLER, "lint", name], capture_output=True, text=True,
+                          cwd=files, timeout=120)
+    assert (proc.returncode, proc.stdout) == (rc, out) == (code, out)
+    assert proc.stderr == err + "exit handler ran\n"
+    assert out or name == "good.act"
+
+
+def test_a_compile_process_writes_a_whole_plan_before_it_ends(files):
+    from animotion.runtime.plan import Plan
+
+    proc = subprocess.run([sys.executable, "-m", "animotion", "compile", "good.act", "-o", "good.plan"],
+                          capture_output=True, text=True, cwd=files, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    plan = Plan.load(files / "good.plan")  # a truncated file would not load
+    assert list(plan.dof_names) == ["NECK", "WHEEL"]
+
+
+def test_a_lint_into_a_closed_pipe_ends_quietly(files):
+    proc = subprocess.run(f"{sys.executable} -m animotion lint bad.act | head -c 10", shell=True,
+                          capture_output=True, text=True, cwd=files, timeout=120)
+    assert len(proc.stdout) == 10 and "Traceback" not in proc.stderr
+
+
 FAST = """robot r {
     dof NECK absolute rest 0.5
     dof WHEEL relative

@@ -58,7 +58,9 @@ def cli() -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: usage errors exit 2, findings 1; never a traceback."""
-    from animotion.cli.common import one_blas_thread, run_guarded
+    from animotion.cli.common import finish, one_blas_thread, run_guarded
 
     one_blas_thread()
-    sys.exit(run_guarded(cli, argv))
+    # the console command (argv from the command line) may end without the teardown; a caller
+    # that passes argv (a test, a program running a command in-process) gets SystemExit
+    finish(run_guarded(cli, argv), whole_process=argv is None)

@@ -24,6 +24,9 @@ def one_blas_thread() -> None:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
+_front_end = False  # a front-end command ran in this process: `finish` may skip the teardown
+
+
 def front_end_process() -> None:
     """For a front-end command (lint, compile) in its own process.
 
@@ -33,13 +36,37 @@ def front_end_process() -> None:
     of compiling 1000 actions. So it runs 14x less often; cycles are still collected.
     A collector the user switched off stays off; in a process that has numpy already
     (a test, the language server) it changes nothing."""
+    global _front_end
     if "numpy" in sys.modules:
         return
+    _front_end = True
     import gc
 
     gen0, gen1, gen2 = gc.get_threshold()
     if gen0:
         gc.set_threshold(max(gen0, 10_000), gen1, gen2)
+
+
+def finish(rc: int, whole_process: bool) -> None:
+    """End with `rc` (SystemExit). When this process is the command (`whole_process`) and it
+    ran a front-end command: without the interpreter's teardown. Its output is written and
+    its files closed, and freeing the AST, the model and numpy object by object only delays
+    the exit (~25 ms of a ~250 ms lint). The exit handlers still run and the standard
+    streams are flushed first."""
+    if not (whole_process and _front_end):
+        sys.exit(rc)
+    import atexit
+
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if run_exit_handlers is None:  # another interpreter: the usual exit
+        sys.exit(rc)
+    run_exit_handlers()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (`lint | head`) or stream: nothing more to say
+            pass
+    os._exit(rc)
 
 
 def run_guarded(cli: click.Group, argv: list[str] | None) -> int:
