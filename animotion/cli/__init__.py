@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-import sys
 import time
 
 STARTED = time.monotonic()  # the interpreter is up (a show robot's join trace measures from here)
