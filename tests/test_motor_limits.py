@@ -206,3 +206,38 @@ def test_no_command_outside_the_rig(data):
         assert np.isfinite(x) and (lo - 1e-12 <= x <= hi + 1e-12 or (d.kind == 1 and x == 0.0))
         if d.kind == 0 or (abs(d.lo) <= d.max_speed and abs(d.hi) <= d.max_speed):
             assert d.lo <= lo <= hi <= d.hi
+
+
+def test_quantize_from_device_units_is_quantize():
+    # the layer calibrates once and quantizes those device units (Driver.quantize_device): the same
+    # values as quantizing the normalized frame, for integer protocols and the simulator alike
+    rng = np.random.default_rng(3)
+    for name in ("line", "sim"):
+        rig = rig2(neck="min = 4000\nmax = 8000\ninvert = true")
+        drv = make_driver(rig.with_overrides(driver=name) if name == "sim" else rig, 100.0)
+        for _ in range(300):
+            x = rng.uniform(-1.5, 1.5, 2)
+            a, b = drv.quantize(x), drv.quantize_device(drv.cal.to_device(x))
+            assert a.dtype == b.dtype and a.tolist() == b.tolist()
+
+
+def test_the_drivers_last_check_names_what_is_wrong():
+    drv = make_driver(rig2(), 100.0)
+    lo, hi = drv.dev_lo.tolist(), drv.dev_hi.tolist()
+    assert drv.check(np.array(lo)).tolist() == lo and drv.check(np.array(hi)).tolist() == hi
+    for bad, says in [(np.array([lo[0], hi[1] + 1]), "out-of-range"), (np.array([lo[0] - 1, lo[1]]), "out-of-range"),
+                      (np.array(lo + [lo[0]]), "out-of-range"), (np.array([5000.0, 0.0]), "must be integers")]:
+        try:
+            drv.check(bad)
+        except Exception as e:
+            assert says in str(e), (bad, e)
+        else:
+            raise AssertionError(f"{bad} passed the check")
+    sim = make_driver(rig2().with_overrides(driver="sim"), 100.0)
+    for bad in ([np.nan, 0.0], [5000.0, np.inf], [-np.inf, 0.0]):
+        try:
+            sim.check(np.array(bad))
+        except Exception as e:
+            assert "non-finite" in str(e), (bad, e)
+        else:
+            raise AssertionError(f"{bad} passed the check")

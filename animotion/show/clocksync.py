@@ -65,13 +65,21 @@ class ClockSync:
         t, off = keep[:, 0], keep[:, 1]
         w = 1.0 / np.maximum(keep[:, 2], 1e-6)  # a sample's error is at most delay / 2
         tref = float(np.average(t, weights=w * w))
+        w2 = w * w
         if len(keep) >= 6 and float(t.max() - t.min()) >= MIN_SPAN:
-            (drift, at), cov = np.polyfit(t - tref, off, 1, w=w, cov="unscaled")
-            residual = w * (off - at - drift * (t - tref))
-            stderr = float(np.sqrt(cov[0, 0] * np.dot(residual, residual) / (len(t) - 2)))
-            if SIGNIFICANT * stderr < abs(drift) <= MAX_DRIFT:
-                return tref, float(at), float(drift)
-        return tref, float(np.average(off, weights=w * w)), 0.0
+            # the weighted least-squares line off = at + drift * x (np.polyfit(x, off, 1, w=w) in closed
+            # form: a 2x2 system, not an SVD -- this runs at every clock sample, 10 a second)
+            x = t - tref
+            s0, sx, sxx = float(w2.sum()), float(w2 @ x), float(w2 @ (x * x))
+            sy, sxy = float(w2 @ off), float(w2 @ (x * off))
+            det = s0 * sxx - sx * sx
+            if det > 0:
+                drift, at = (s0 * sxy - sx * sy) / det, (sxx * sy - sx * sxy) / det
+                residual = w * (off - at - drift * x)
+                stderr = float(np.sqrt(s0 / det * float(residual @ residual) / (len(t) - 2)))  # cov[0, 0] = s0 / det
+                if SIGNIFICANT * stderr < abs(drift) <= MAX_DRIFT:
+                    return tref, float(at), float(drift)
+        return tref, float(np.average(off, weights=w2)), 0.0
 
     def to_local(self, conductor: float, local_now: float) -> float:
         """The local time at which the conductor's clock reads `conductor`, using the

@@ -83,9 +83,11 @@ class Bus:
     def writer(self, name: str, kind: type, qos: Qos) -> DataWriter:
         return DataWriter(self.participant, self.topic(name, kind), qos=qos)
 
-    def reader(self, name: str, kind: type, qos: Qos, on_data: Callable[[DataReader], None] | None = None) -> DataReader:
-        """`on_data(reader)` runs on a DDS thread as samples arrive (for time stamps taken on arrival)."""
-        listener = None
+    def reader(self, name: str, kind: type, qos: Qos, on_data: Callable[[DataReader], None] | None = None,
+               on_liveliness: Callable[[], None] | None = None) -> DataReader:
+        """`on_data(reader)` runs on a DDS thread as samples arrive (for time stamps taken on arrival);
+        `on_liveliness()` there when the liveliness of a writer it matches changes."""
+        callbacks = {}
         if on_data is not None:
             def arrived(reader: DataReader | None) -> None:
                 # Cyclone may call the listener before (or after) the Python reader exists,
@@ -93,7 +95,10 @@ class Bus:
                 if reader is not None:
                     on_data(reader)
 
-            listener = Listener(on_data_available=arrived)
+            callbacks["on_data_available"] = arrived
+        if on_liveliness is not None:
+            callbacks["on_liveliness_changed"] = lambda reader, status: on_liveliness()
+        listener = Listener(**callbacks) if callbacks else None
         reader = DataReader(self.participant, self.topic(name, kind), qos=qos, listener=listener)
         if listener is not None:
             self._listening.append(reader)

@@ -2,7 +2,9 @@
 so `ros2 topic echo` decodes them; see docs/ros2.md)."""
 # no `from __future__ import annotations`: cyclonedds resolves the field types at class creation
 
+import struct
 from dataclasses import dataclass, field
+from typing import Callable, Sequence
 
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32, uint64
@@ -79,3 +81,61 @@ class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
 def ros_time(seconds: float) -> Time:
     sec = int(seconds // 1)
     return Time(sec, min(999_999_999, int(round((seconds - sec) * 1e9))))
+
+
+class Prepacked:
+    """Samples of one type written often whose changing fields are all numbers (a robot's
+    JointState: its stamp and positions; its clock pings): cyclonedds serializes the sample
+    once per CDR version (~75 us of Python for a JointState, per write), and each write then
+    only packs the numbers into a copy of those bytes. Exactly the bytes cyclonedds would have
+    written (tests/test_show_messages.py). `build(*sentinels)` makes the sample; `formats` are
+    the struct codes of its changing fields, in `build`'s argument order ("i", "I", "d", or
+    "10d" for a sequence of 10 doubles, passed as one sequence). One thread writes with it."""
+
+    def __init__(self, build: Callable[..., object], formats: Sequence[str]):
+        self._build = build
+        self._structs = [struct.Struct("=" + f) for f in formats]
+        self._args: tuple = ()
+        self._layouts: dict[object, tuple[bytes, list[int]] | None] = {}  # version -> (template, offsets)
+        self.sample = build(*self._sentinels())  # the instance handed to DataWriter.write
+        self.sample.serialize = self._serialize  # an instance attribute wins over the class's method
+
+    def _sentinels(self) -> list:
+        """A value no sample has, per field: found in the template, it tells where that field's bytes are."""
+        out, n = [], 0
+        for st in self._structs:
+            count, code = len(st.unpack(bytes(st.size))), st.format[-1]
+            vals = [0x5A17C0DE + (n := n + 1) if code in "iI" else (n := n + 1) * 1.0e-301 for _ in range(count)]
+            out.append(vals[0] if st.format[1:] == code else vals)
+        return out
+
+    def _layout(self, version: object) -> tuple[bytes, list[int]] | None:
+        template = type(self.sample).serialize(self.sample, use_version_2=version)
+        offsets = []
+        for st, value in zip(self._structs, self._sentinels()):
+            packed = st.pack(*value) if isinstance(value, list) else st.pack(value)
+            at = template.find(packed)
+            if at < 0 or template.find(packed, at + 1) >= 0:
+                return None  # not where (or not only where) it is expected: serialize as cyclonedds does
+            offsets.append(at)
+        return template, offsets
+
+    def write(self, writer, *values) -> None:
+        """One sample with these values for the changing fields."""
+        self._args = values
+        writer.write(self.sample)
+
+    def _serialize(self, buffer=None, endianness=None, use_version_2=None) -> bytes:
+        if use_version_2 not in self._layouts:
+            self._layouts[use_version_2] = self._layout(use_version_2)
+        layout = self._layouts[use_version_2]
+        if buffer is not None or endianness is not None or layout is None:
+            return type(self.sample).serialize(self._build(*self._args), buffer, endianness, use_version_2)
+        template, offsets = layout
+        out = bytearray(template)
+        for st, at, value in zip(self._structs, offsets, self._args):
+            if isinstance(value, (int, float)):
+                st.pack_into(out, at, value)
+            else:
+                st.pack_into(out, at, *value)
+        return bytes(out)

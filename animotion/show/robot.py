@@ -29,7 +29,7 @@ from animotion.runtime.plan import Plan
 
 from . import dds, log
 from .clocksync import ClockSync
-from .messages import ENDED, ClockPing, ClockPong, Header, JointState, ShowClock, ShowCommand, String, ros_time
+from .messages import ENDED, ClockPing, ClockPong, Header, JointState, Prepacked, ShowClock, ShowCommand, String, Time, ros_time
 from .trace import commands_path, join_path
 
 SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling starts
@@ -38,6 +38,7 @@ SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling s
 FEED = PREPARE + 0.25
 PING_FAST, PING_SLOW = 0.05, 0.1  # seconds between clock pings until the window is half full / after
 PING_BURST = 3  # pings at once until the clock estimate is ready (3 samples): joining waits for it
+LIVELINESS_RECHECK = 0.1  # seconds: the longest the conductor's liveliness goes unasked (its listener aside)
 JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame above it)
 
 
@@ -64,7 +65,11 @@ class ShowRobot:
         self.last_clock = -math.inf  # local time of the last clock sample
         self.next_ping, self.ping_seq = -math.inf, 0
         bus = self.bus = dds.Bus(domain)
-        self.clock_r = bus.reader(dds.show_topic(show, "clock"), ShowClock, dds.CLOCK_QOS)
+        # the clock writer's liveliness: asked of DDS when it changed (its listener says so) or every
+        # LIVELINESS_RECHECK s, not at every frame (a status call per frame, 10 robots on 2 cores)
+        self._liveliness_changed, self._liveliness_at, self._alive_writers = True, -math.inf, 0
+        self.clock_r = bus.reader(dds.show_topic(show, "clock"), ShowClock, dds.CLOCK_QOS,
+                                  on_liveliness=self._liveliness)
         self.log_r = bus.reader(dds.show_topic(show, "commands"), ShowCommand, dds.LOG_QOS)
         self._pongs: deque[tuple[float, float, float, float]] = deque(maxlen=256)  # filled on the DDS thread
         self.pong_r = bus.reader(dds.show_topic(show, "pong"), ClockPong, dds.SYNC_QOS, on_data=self._pong)
@@ -72,6 +77,11 @@ class ShowRobot:
         self.ros_r = bus.reader(dds.robot_topic(name, "command"), String, dds.ROS_QOS)
         self.joints_w = bus.writer(dds.robot_topic(name, "joint_states"), JointState, dds.ROS_QOS)
         self.joints_every = max(1, int(round(self.rate / JOINT_STATE_RATE)))
+        # written every frame or few: serialized once, then only their numbers packed (messages.Prepacked)
+        names, n = list(plan.dof_names), len(plan.dof_names)
+        self._joints = Prepacked(lambda sec, ns, pos: JointState(Header(Time(sec, ns), self.name), names, list(pos), [], []),
+                                 ["i", "I", f"{n}d"])
+        self._ping = Prepacked(lambda seq, t1: ClockPing(self.name, seq, t1), ["I", "d"])
         self.runtime = self._fresh()
         self.base = 0.0  # local time of this runtime's time 0
         self._send_from = -math.inf  # local time before which no frame is handed over (a join's re-phasing)
@@ -136,7 +146,7 @@ class ShowRobot:
             log.apply(self.runtime, [(self.runtime.time, s.data)], self.say)
         if now >= self.next_ping:
             for _ in range(1 if self.sync.ready else PING_BURST):
-                self.ping_w.write(ClockPing(self.name, self.ping_seq, self.clock()))
+                self._ping.write(self.ping_w, self.ping_seq, self.clock())
                 self.ping_seq += 1
             self.next_ping = now + (PING_SLOW if len(self.sync.samples) >= self.sync.samples.maxlen // 2 else PING_FAST)
 
@@ -146,9 +156,19 @@ class ShowRobot:
             if p.robot == self.name:
                 self._pongs.append((p.t1, p.t2, p.t3, t4))
 
+    def _liveliness(self) -> None:
+        self._liveliness_changed = True  # on the DDS thread: conductor_alive asks for the count
+
+    def writers_alive(self, now: float) -> int:
+        """The clock writers alive (a conductor's liveliness), as DDS last reported it."""
+        if self._liveliness_changed or now - self._liveliness_at >= LIVELINESS_RECHECK:
+            self._liveliness_changed, self._liveliness_at = False, now  # cleared first: a change after it asks again
+            self._alive_writers = self.clock_r.get_liveliness_changed_status().alive_count
+        return self._alive_writers
+
     def conductor_alive(self, now: float) -> bool:
         return (self.session is not None and not self.ended and now - self.last_clock < dds.LEASE
-                and self.clock_r.get_liveliness_changed_status().alive_count > 0)
+                and self.writers_alive(now) > 0)
 
     # ------------------------------------------------------------ joining and leaving
     def update(self, now: float) -> None:
@@ -273,8 +293,8 @@ class ShowRobot:
 
     def publish_joints(self, frame: np.ndarray) -> None:
         """sensor_msgs/JointState: positions are the DOF targets, normalized as in the plan."""
-        self.joints_w.write(JointState(Header(ros_time(time.time()), self.name), list(self.plan.dof_names),
-                                       [float(v) for v in frame], [], []))
+        stamp = ros_time(time.time())
+        self._joints.write(self.joints_w, stamp.sec, stamp.nanosec, np.asarray(frame, dtype=np.float64).tolist())
 
     def report(self) -> None:
         for msg in self.motor.events():

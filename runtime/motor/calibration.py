@@ -22,6 +22,7 @@ class Calibration:
         self.span = hi - lo
         self.dev_lo = np.minimum(lo, hi)
         self.dev_hi = np.maximum(lo, hi)
+        self._int_lo, self._int_hi = np.ceil(self.dev_lo), np.floor(self.dev_hi)
 
     def to_device(self, x: np.ndarray) -> np.ndarray:
         """Normalized -> device units (float, unrounded)."""
@@ -30,7 +31,15 @@ class Calibration:
 
     def to_device_int(self, x: np.ndarray) -> np.ndarray:
         """Normalized -> device units, rounded and clipped to the rig's range (int64)."""
-        return np.clip(np.rint(self.to_device(x)), np.ceil(self.dev_lo), np.floor(self.dev_hi)).astype(np.int64)
+        return self.round_device(self.to_device(x))
+
+    def round_device(self, dev: np.ndarray) -> np.ndarray:
+        """Device units (float, from `to_device`) rounded and clipped to the rig's range (int64)."""
+        return np.minimum(np.maximum(np.rint(dev), self._int_lo), self._int_hi).astype(np.int64)
+
+    def clip_device(self, dev: np.ndarray) -> np.ndarray:
+        """Device units (float, from `to_device`) clipped to the rig's range, unrounded."""
+        return np.minimum(np.maximum(dev, self.dev_lo), self.dev_hi)
 
     def rate_to_device(self, v: np.ndarray) -> np.ndarray:
         """A rate in normalized units/s -> device units/s (magnitude preserved, sign per `invert`)."""

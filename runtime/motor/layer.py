@@ -148,7 +148,7 @@ class MotorLayer:
             return Prepared(t, frame, None, None, undo)
         self.out = self.limiter.step(self._goal(), self.dt)
         dev_f = self.cal.to_device(self.out)
-        self.dev = self.driver.quantize(self.out) if self.driver is not None else self.cal.to_device_int(self.out)
+        self.dev = self.driver.quantize_device(dev_f) if self.driver is not None else self.cal.round_device(dev_f)
         self.cache.push(t, dev_f)
         return Prepared(t, frame, self.dev, self.cache.velocity(), undo)
 

@@ -169,11 +169,13 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
         events.put("exit")
 
 
-def _commands(cmd_conn, alive: bool) -> tuple[list[Command], bool]:
-    """The parent's commands since the last frame; a closed pipe means it is gone."""
+def _commands(cmd_conn, alive: bool, ready=None) -> tuple[list[Command], bool]:
+    """The parent's commands since the last frame; a closed pipe means it is gone. `ready()`: whether
+    the pipe has something (or closed) -- `cmd_conn.poll` where not given, which builds a selector per call."""
     out: list[Command] = []
+    ready = ready or cmd_conn.poll
     try:
-        while alive and cmd_conn.poll():
+        while alive and ready():
             out.append(Command.parse(cmd_conn.recv()))  # tiny sends, hence atomic: never a partial message
     except (EOFError, OSError):
         alive = False
@@ -197,6 +199,7 @@ def _apply(acts: Actions, layer: MotorLayer, driver, events: EventWriter) -> Non
         layer.hold_fault(fault.dof, fault.present)
 
 
+SEND_LOG_FLUSH = 0.05  # seconds between flushes of a send log (measurement only)
 PREPARE = 0.5  # aligned: periods before its instant a frame is prepared (its frame loop hands it over before that)
 
 
@@ -220,6 +223,7 @@ class _Cycle:
         self.seq = 0.0
         self._pipe = select.poll()  # one poll(2) on the command pipe (Connection.poll builds a selector per call)
         self._pipe.register(cmd_conn.fileno(), select.POLLIN)
+        self._pipe_ready = lambda: bool(self._pipe.poll(0))  # POLLIN, or POLLHUP: the parent is gone
         self.samples: list = []  # read-backs since the last housekeeping (the health board's)
         self.age = 0.0
 
@@ -234,7 +238,7 @@ class _Cycle:
         self.driver.poll()  # replies that have arrived, never waited for
         samples = self.driver.readback()
         self.samples += samples
-        commands, alive = _commands(self.cmd_conn, self.machine.parent_alive)
+        commands, alive = _commands(self.cmd_conn, self.machine.parent_alive, self._pipe_ready)
         self.seq, frame = self.slot.read(self.seq)
         acts = self.machine.tick(now, commands, frame is not None, parent_alive=alive, samples=samples)
         self.age = acts.age
@@ -292,7 +296,9 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
     clock = FixedRateClock(rate, spin=spin, clock=time.monotonic if grid_raw is not None else time.perf_counter)
     grid = np.frombuffer(grid_raw, dtype=np.float64) if grid_raw is not None else None
     ahead = prepare_ahead(rate) if grid is not None and prepare else 0.0
-    sent = open(send_log, "w", buffering=1, encoding="utf-8") if send_log else None  # lines: others follow it
+    # others follow it (a benchmark, a test): flushed every SEND_LOG_FLUSH s, not a write(2) per frame
+    sent = open(send_log, "w", encoding="utf-8") if send_log else None
+    flushed = -np.inf
     machine = MotorLoop(layer.rig, watchdog, time.monotonic())
     cycle = _Cycle(layer, driver, slot, cmd_conn, events, machine, board or HealthBoard(layer.rig, None))
     clock.start()
@@ -300,9 +306,12 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
     written: tuple[float, float] | None = None  # (tag, monotonic) of the last tagged frame sent, not yet logged
 
     def log_written() -> None:
-        nonlocal written
+        nonlocal written, flushed
         if sent is not None and written is not None:
             sent.write(f"{written[0]:.0f},{written[1]:.6f}\n")  # when the tagged frame went to the driver
+            if written[1] - flushed >= SEND_LOG_FLUSH:
+                sent.flush()
+                flushed = written[1]
         written = None
 
     try:
@@ -312,7 +321,7 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
             if ahead:
                 clock.sleep_until(clock.upcoming() - ahead)
                 log_written()
-                if machine.finished(time.monotonic(), layer.wheels_stopped()):
+                if machine.finished(time.monotonic(), stopped(layer, machine)):
                     break
                 if np.isfinite(g := float(grid[0])):
                     clock.align(g)  # the latest estimate (the frame loop's hand-over)
@@ -333,7 +342,7 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
             if not ahead:  # aligned, the rest waits until the other loops have written this instant's frames
                 log_written()
                 cycle.housekeeping(stats, clock, t)
-                if machine.finished(time.monotonic(), layer.wheels_stopped()):
+                if machine.finished(time.monotonic(), stopped(layer, machine)):
                     break
     finally:
         if sent is not None:
@@ -345,6 +354,11 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
         except Exception as e:  # the port may be gone; nothing more to do
             events.put("event", f"closing {driver.name}: {e}")
         stats[STAT_FIELDS.index("wheels")] = WHEEL_STATES.index(driver.wheel_state())
+
+
+def stopped(layer: MotorLayer, machine: MotorLoop) -> bool:
+    """`layer.wheels_stopped()` where `machine.finished` reads it (stopping), not every frame."""
+    return machine.mode == Mode.STOPPING and layer.wheels_stopped()
 
 
 def _publish(stats: np.ndarray, clock: FixedRateClock, t: float, layer: MotorLayer, driver, age: float,

@@ -81,9 +81,11 @@ class Driver:
 
     def quantize(self, normalized: np.ndarray) -> np.ndarray:
         """Normalized -> the device values this driver sends (clipped to the rig's range)."""
-        if self.integer_units:
-            return self.cal.to_device_int(normalized)
-        return np.clip(self.cal.to_device(normalized), self.cal.dev_lo, self.cal.dev_hi)
+        return self.quantize_device(self.cal.to_device(normalized))
+
+    def quantize_device(self, dev: np.ndarray) -> np.ndarray:
+        """`quantize` of values already in device units (`Calibration.to_device`): the layer has them."""
+        return self.cal.round_device(dev) if self.integer_units else self.cal.clip_device(dev)
 
     # ------------------------------------------------------------ plumbing
     def open(self) -> None:
@@ -105,9 +107,10 @@ class Driver:
         dev = np.asarray(dev)
         if self.integer_units and dev.dtype.kind not in "iu":
             raise DriverError(f"{self.name}: device values must be integers, got {dev.dtype}")
-        if not np.all(np.isfinite(dev)):
-            raise DriverError(f"{self.name}: refusing non-finite device values {dev.tolist()}")
-        if dev.shape != self.channels.shape or np.any(dev < self.dev_lo) or np.any(dev > self.dev_hi):
+        # one comparison each way per frame (NaN fails both); which rule broke is worked out only then
+        if dev.shape != self.channels.shape or not ((dev >= self.dev_lo) & (dev <= self.dev_hi)).all():
+            if not np.all(np.isfinite(dev)):
+                raise DriverError(f"{self.name}: refusing non-finite device values {dev.tolist()}")
             raise DriverError(f"{self.name}: refusing out-of-range device values {dev.tolist()}")
         return dev
 

@@ -53,7 +53,8 @@ class SimDriver(Driver):
         self._last = now
         if self.torque:
             k = 1.0 - math.exp(-dt / self.rig.sim_tau)
-            step = np.clip((self.command - self.state) * k, -self.vmax_dev * dt, self.vmax_dev * dt)
+            reach = self.vmax_dev * dt
+            step = np.minimum(np.maximum((self.command - self.state) * k, -reach), reach)
             self.state = self.state + step
         self.command = dev.astype(np.float64)
         self.last_sent = dev.copy()

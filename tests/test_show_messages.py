@@ -1,0 +1,56 @@
+"""A robot's often-written samples (JointState, clock pings) are packed into bytes cyclonedds
+serialized once (messages.Prepacked): the bytes must be exactly those cyclonedds writes itself."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cyclonedds")
+
+from animotion.show.messages import ClockPing, Header, JointState, Prepacked, Time, ros_time  # noqa: E402
+
+NAMES = ["neck.pan", "neck.tilt", "left.wheel", "right.wheel", "ear"]
+
+
+def joint_states() -> Prepacked:
+    return Prepacked(lambda sec, ns, pos: JointState(Header(Time(sec, ns), "r1"), NAMES, list(pos), [], []),
+                     ["i", "I", f"{len(NAMES)}d"])
+
+
+@pytest.mark.parametrize("version", [None, False, True])  # the writer's default, XCDR1, XCDR2
+def test_prepacked_joint_states_are_the_bytes_cyclonedds_writes(version):
+    packed, rng = joint_states(), np.random.default_rng(7)
+    for _ in range(200):
+        stamp = ros_time(float(rng.uniform(0, 2e9)))
+        pos = rng.uniform(-1, 1, len(NAMES)).tolist()
+        pos[int(rng.integers(len(NAMES)))] = float(rng.choice([0.0, -0.0, 1.0, 1e-300, np.nan]))
+        packed._args = (stamp.sec, stamp.nanosec, pos)
+        ref = JointState(Header(Time(stamp.sec, stamp.nanosec), "r1"), NAMES, pos, [], []).serialize(use_version_2=version)
+        assert packed.sample.serialize(use_version_2=version) == ref
+
+
+def test_prepacked_pings_are_the_bytes_cyclonedds_writes():
+    packed = Prepacked(lambda seq, t1: ClockPing("robot_7", seq, t1), ["I", "d"])
+    for seq, t1 in [(0, 0.0), (1, 12345.678901), (2**32 - 1, -1e9), (77, 4.9e-324)]:
+        packed._args = (seq, t1)
+        assert packed.sample.serialize() == ClockPing("robot_7", seq, t1).serialize()
+
+
+class Recorder:
+    """A DataWriter's write as far as a sample is concerned: it serializes it."""
+
+    def __init__(self):
+        self.written: list[bytes] = []
+
+    def write(self, sample) -> None:
+        self.written.append(sample.serialize())
+
+
+def test_a_field_that_is_not_where_expected_falls_back_to_cyclonedds():
+    # the two changing fields hold the same sentinel-shaped bytes twice: no unique place, so every
+    # sample is serialized whole, as cyclonedds would
+    packed = Prepacked(lambda a, b: ClockPing("r", a, float(a)), ["I", "I"])
+    out = Recorder()
+    packed.write(out, 5, 5)
+    assert out.written == [ClockPing("r", 5, 5.0).serialize()]
+    assert packed._layouts[None] is None
