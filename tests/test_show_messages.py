@@ -1,11 +1,14 @@
 """A robot's often-written samples (JointState, clock pings) are packed into bytes cyclonedds
 serialized once (messages.Prepacked): the bytes must be exactly those cyclonedds writes itself."""
-from __future__ import annotations
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 pytest.importorskip("cyclonedds")
+
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.types import uint32  # noqa: E402
 
 from animotion.show.messages import ClockPing, Header, JointState, Prepacked, Time, ros_time  # noqa: E402
 
@@ -54,3 +57,39 @@ def test_a_field_that_is_not_where_expected_falls_back_to_cyclonedds():
     packed.write(out, 5, 5)
     assert out.written == [ClockPing("r", 5, 5.0).serialize()]
     assert packed._layouts[None] is None
+
+
+def test_the_type_data_table_is_what_cyclonedds_computes():
+    # the XTypes bytes kept for the show's types (typedata.py) are handed to cyclonedds in place of its
+    # own computation: they must be exactly that, for the cyclonedds installed and the types as defined
+    # (a type changed, or cyclonedds upgraded: `python -m animotion.show.typedata` writes the table again)
+    from animotion.show import messages, typedata
+    from animotion.show.typedata_table import CYCLONEDDS, TYPES
+
+    assert typedata.cyclonedds_version() == CYCLONEDDS, "cyclonedds changed: regenerate the table"
+    for kind in messages.TYPES:
+        shape, info, mapping = TYPES[kind.__idl_typename__]
+        assert shape == typedata.shape(kind), f"{kind.__name__} changed: regenerate the table"
+        assert (bytes.fromhex(info), bytes.fromhex(mapping)) == typedata.compute(kind)
+        assert kind.__idl__._xt_bytedata == (bytes.fromhex(info), bytes.fromhex(mapping))  # in use
+
+
+@dataclass
+class Other(IdlStruct, typename="animotion::test::Other_"):
+    n: uint32
+
+
+def test_a_type_not_in_the_table_is_left_to_cyclonedds():
+    from animotion.show import typedata
+
+    assert typedata.preset([Other]) == 0 and Other.__idl__._xt_data[0] is None
+    Other.__idl__.fill_type_data()  # cyclonedds' own way
+    assert Other.__idl__._xt_bytedata == typedata.compute(Other)
+
+
+def test_the_deferred_type_objects_are_cyclonedds_own_when_asked_for():
+    from animotion.show import messages, typedata
+
+    info = messages.JointState.__idl__.get_type_info()  # a stand-in until something reads it
+    assert info.complete.typeid_with_size.type_id is not None
+    assert messages.JointState.__idl__._xt_data[0].serialize(use_version_2=True)[4:] == typedata.compute(messages.JointState)[0]

@@ -9,6 +9,8 @@ from typing import Callable, Sequence
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32, uint64
 
+from .typedata import preset
+
 PLAYING, ENDED = 0, 1
 
 
@@ -78,6 +80,9 @@ class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
     data: str
 
 
+TYPES = (ShowClock, ShowCommand, ClockPing, ClockPong, Time, Header, JointState, String)
+
+
 def ros_time(seconds: float) -> Time:
     sec = int(seconds // 1)
     return Time(sec, min(999_999_999, int(round((seconds - sec) * 1e9))))
@@ -139,3 +144,6 @@ class Prepacked:
             else:
                 st.pack_into(out, at, *value)
         return bytes(out)
+
+
+preset(TYPES)  # their XTypes data from the table where it matches (typedata.py): not rebuilt at each start
