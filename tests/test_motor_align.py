@@ -111,3 +111,49 @@ def test_an_aligned_motor_process_sends_each_tagged_frame_at_its_instant(tmp_pat
     assert np.median(phase) < period / 2, phase
     print(f"\naligned motor loop at {rate:g} Hz: send after the frame's instant p50 {np.median(phase) * 1e3:.3f} ms"
           f" p99 {np.percentile(phase, 99) * 1e3:.3f} ms")
+
+
+def test_after_a_large_move_of_the_grid_frames_go_out_on_the_new_grid_from_on_grid_from(tmp_path):
+    """A join moves the grid by much more than the loop follows at once: the loop keeps the deadline
+    it already took (on the old grid) until it has written it. From `on_grid_from` on, every frame
+    handed over goes out at the new grid's instants -- never at an old one, which comes earlier
+    here (each move is later by 0.3-0.7 of a period) -- and that wait is at most a period."""
+    rate = 50.0
+    period = 1 / rate
+    plan = pet_plan()
+    log = tmp_path / "sent.csv"
+    rest = np.array([d.rest for d in default_rig(plan).dofs])
+    rng = np.random.default_rng(5)
+    instants: dict[int, float] = {}
+    waits = []
+    with MotorProcess(default_rig(plan), rate, aligned=True, send_log=str(log)) as motor:
+        grid = time.monotonic() + 0.1
+        motor.align(grid)
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:  # on that grid, the watchdog fed
+            motor.send(rest)
+            time.sleep(period / 4)
+        for trial in range(10):
+            time.sleep(float(rng.uniform(0, period)))  # any moment of the loop's period
+            grid += float(rng.uniform(0.3, 0.7)) * period
+            asked = time.monotonic()
+            motor.align(grid)
+            start = motor.on_grid_from(asked)
+            waits.append(start - asked)
+            k0 = int(np.ceil((asked - grid) / period)) + 1
+            for k in range(k0, k0 + 6):
+                handover = grid + (k - 0.75) * period
+                while (rem := handover - time.monotonic()) > 0:
+                    time.sleep(rem)
+                if handover >= start:
+                    instants[trial * 100 + k - k0] = grid + k * period
+                    motor.send(rest, float(trial * 100 + k - k0))
+    sent = read_sent(log)
+    tags = sorted(set(sent) & set(instants))
+    assert len(tags) > 40
+    phase = np.array([sent[tag] - instants[tag] for tag in tags])
+    assert phase.min() >= 0, phase  # none at an old grid's (earlier) instant
+    assert np.median(phase) < period / 2, phase
+    assert max(waits) <= period * 1.1 and min(waits) >= 0, waits
+    # a loop that has not said where it is heading yet: a whole period, as before
+    assert MotorProcess(default_rig(plan), rate, aligned=True).on_grid_from(10.0) == 10.0 + period

@@ -194,10 +194,12 @@ class ShowRobot:
         now = self.clock()
         self.base = self.sync.to_local(self.epoch, now)
         if self.motor is not None and self.motor.aligned:
-            # the motor loop is asleep until a deadline on the old grid (within a period): it moves to the
-            # show's grid when it wakes. Frames handed over before then would go out at the old instants.
-            self.motor.align(self.base + (time.monotonic() - now))
-            self._send_from = now + self.period
+            # the motor loop moves to the show's grid when it next wakes to prepare; if it has already
+            # woken for a deadline on the old grid, frames handed over before that deadline would go out
+            # at the old instants: none is handed over until then (MotorProcess.on_grid_from)
+            mono = time.monotonic()
+            self.motor.align(self.base + (mono - now))
+            self._send_from = now + (self.motor.on_grid_from(mono) - mono)
         self.say(f"show {self.show}: joined at show time {self.clock() - self.base:.3f} s"
                  f" (clock offset {self.sync.offset(self.clock()):+.6f} s, round trip {self.sync.delay * 1e3:.2f} ms)")
 

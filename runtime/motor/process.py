@@ -319,7 +319,8 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
             if grid is not None and np.isfinite(g := float(grid[0])):
                 clock.align(g)
             if ahead:
-                clock.sleep_until(clock.upcoming() - ahead)
+                grid[1] = deadline = clock.upcoming()  # the parent reads it: this grid holds until then (on_grid_from)
+                clock.sleep_until(deadline - ahead)
                 log_written()
                 if machine.finished(time.monotonic(), stopped(layer, machine)):
                     break
@@ -332,6 +333,8 @@ def _loop(layer: MotorLayer, driver, rate: float, slot: FrameSlot, stats: np.nda
                 t = clock.wait()
                 p = cycle.recheck(time.monotonic(), t, p)
             else:
+                if grid is not None:
+                    grid[1] = clock.upcoming()
                 t = clock.wait()
                 p = cycle.prepare(time.monotonic(), t)
             if p is None:
@@ -402,7 +405,8 @@ class MotorProcess:
         self.driver_kw = driver_kw or {}
         self.aligned = aligned
         self.prepare = prepare  # aligned: frames prepared ahead of their instants (False: at them; a benchmark's baseline)
-        self.grid_raw = self.ctx.RawArray("d", [float("nan")]) if aligned else None
+        # [the grid instant the parent asks for, the next deadline the loop is heading for (the child's)]
+        self.grid_raw = self.ctx.RawArray("d", [float("nan"), float("nan")]) if aligned else None
         self.send_log = send_log
         self.proc = None
         self._events: list[str] = []
@@ -461,6 +465,19 @@ class MotorProcess:
         if not self.aligned:
             raise ValueError("align() needs MotorProcess(aligned=True)")
         self.grid_raw[0] = float(instant)  # one aligned double: the child reads it whole
+
+    def on_grid_from(self, asked: float) -> float:
+        """(aligned=True) After an `align` at monotonic time `asked` that moved the grid by more than
+        the loop follows at once (a join): the monotonic time from which a frame handed over goes out
+        at the new grid's instants. The loop reads the grid when it wakes to prepare a frame (or, not
+        preparing, after each write) and keeps the deadline it then took until it has written: asked
+        before that wake-up, at once; after it, once that deadline has passed (not a whole period)."""
+        deadline = float(self.grid_raw[1])
+        if not np.isfinite(deadline):
+            return asked + 1.0 / self.rate  # the loop has not said yet: a whole period, as it might be
+        slack = 0.1 / self.rate  # the deadline may follow the old grid's small moves (clock.ALIGN_SLEW) when it wakes
+        wakes = deadline - prepare_ahead(self.rate) if self.prepare else -np.inf
+        return asked if asked < wakes - slack else max(asked, deadline + slack)
 
     def command(self, cmd: "str | Command") -> None:
         cmd = Command.parse(cmd)  # ValueError names the known ones
