@@ -178,3 +178,21 @@ def test_the_motor_process_runs_real_time_or_says_why_not():
         assert fifo or any("SCHED_FIFO refused" in e for e in events)
     finally:
         mp.stop()
+
+
+def test_percentiles_are_numpys_value_for_value_without_numpy_ma():
+    # the motor loop's statistics (LatenessStats, WakeMargin) without np.percentile, whose np.unique
+    # imports numpy.ma: the same doubles, for any length, ties and all
+    import subprocess
+    import sys
+
+    from animotion.runtime.motor.clock import percentiles
+
+    rng = np.random.default_rng(11)
+    for n in (1, 2, 3, 4, 7, 100, 513, 20000):
+        for x in (rng.exponential(1e-4, n), np.round(rng.uniform(0, 1e-3, n), 5), np.zeros(n)):
+            qs = (0, 1, 25, 50, 99, 99.9, 100)
+            assert percentiles(x, qs) == tuple(float(v) for v in np.percentile(x, qs)), n
+    probe = ("import sys, numpy as np; from animotion.runtime.motor.clock import LatenessStats; s = LatenessStats(refresh=1);"
+             " [s.add(i * 1e-6) for i in range(50)]; s.percentiles(); print('numpy.ma' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.strip() == "False"

@@ -105,6 +105,21 @@ class _AbsoluteSleep:
             return None
 
 
+def percentiles(x: np.ndarray, qs: tuple[float, ...]) -> tuple[float, ...]:
+    """``np.percentile(x, qs)`` (its linear method) of a finite 1-D `x`, value for value, without
+    np.percentile's np.unique: that imports numpy.ma (12-30 ms of CPU), which a motor loop would do
+    at its first statistics -- at real-time priority, while its show robot is still starting."""
+    n = len(x)
+    v = (n - 1) * (np.asarray(qs, dtype=np.float64) / 100)  # numpy's virtual indexes
+    lo = np.clip(np.floor(v), 0, n - 1).astype(np.intp)
+    hi = np.minimum(lo + 1, n - 1)
+    part = np.partition(x, sorted({0, n - 1, *lo.tolist(), *hi.tolist()}))
+    a, b = part[lo], part[hi]
+    t = v - lo
+    d = b - a
+    return tuple(float(r) for r in np.where(t >= 0.5, b - d * (1 - t), a + d * t))  # numpy's _lerp
+
+
 @dataclass(frozen=True)
 class LoopStats:
     frames: int
@@ -147,7 +162,7 @@ class LatenessStats:
         m = min(self.n, len(self.buf))
         if m == 0:
             return 0.0, 0.0
-        p50, p99 = np.percentile(self.buf[:m], [50, 99])
+        p50, p99 = percentiles(self.buf[:m], (50, 99))
         self._cached = (self.n, (float(p50), float(p99)))
         return self._cached[1]
 
@@ -172,7 +187,7 @@ class WakeMargin:
         self._n += 1
         if self._n == len(self._errors):
             self._n = 0
-            self.value = float(np.clip(1.25 * np.percentile(self._errors, 99), self.floor, self.cap))
+            self.value = float(np.clip(1.25 * percentiles(self._errors, (99,))[0], self.floor, self.cap))
 
 
 ALIGN_SLEW = 0.05  # most of a period by which `align` may shorten one frame interval
