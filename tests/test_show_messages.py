@@ -93,3 +93,41 @@ def test_the_deferred_type_objects_are_cyclonedds_own_when_asked_for():
     info = messages.JointState.__idl__.get_type_info()  # a stand-in until something reads it
     assert info.complete.typeid_with_size.type_id is not None
     assert messages.JointState.__idl__._xt_data[0].serialize(use_version_2=True)[4:] == typedata.compute(messages.JointState)[0]
+
+
+@pytest.mark.parametrize("version", [None, False, True])
+def test_pongs_read_by_hand_are_what_cyclonedds_reads(version):
+    # every robot reads every robot's pongs: ClockPong.deserialize by hand for the encodings cyclonedds
+    # writes, its own machinery for anything else
+    from cyclonedds.idl import IdlStruct
+
+    from animotion.show.messages import ClockPong
+
+    rng = np.random.default_rng(4)
+    for name in ["r1", "r", "abc", "abcd", "robot_12", "é", "日本語のロボット", "x" * 37]:
+        for _ in range(30):
+            pong = ClockPong(name, int(rng.integers(0, 2**32)), *rng.normal(0, 1e4, 3).tolist())
+            data = pong.serialize(use_version_2=version)
+            assert ClockPong.deserialize(data) == IdlStruct.deserialize.__func__(ClockPong, data) == pong
+            assert ClockPong.deserialize(data[4:], has_header=False, use_version_2=version is True) == pong
+
+
+def test_conductor_pongs_prepacked_from_two_threads_carry_their_own_values():
+    import threading
+
+    from animotion.show.messages import ClockPong
+
+    packed = Prepacked(lambda seq, t1, t2, t3: ClockPong("r1", seq, t1, t2, t3), ["I", "d", "d", "d"])
+    out = Recorder()
+
+    def answer(base: int) -> None:
+        for i in range(2000):
+            packed.write(out, base + i, float(base + i), 1.0, 2.0)
+
+    threads = [threading.Thread(target=answer, args=(b,)) for b in (0, 100000)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    got = [ClockPong.deserialize(b) for b in out.written]
+    assert len(got) == 4000 and all(p.t1 == float(p.seq) for p in got)

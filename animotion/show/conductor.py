@@ -13,9 +13,10 @@ from animotion.runtime.engine import Runtime
 from animotion.runtime.plan import Plan
 
 from . import LEAD, dds, log  # LEAD: a live command's lead (robot.py says what it must cover)
-from .messages import ENDED, PLAYING, ClockPing, ClockPong, ShowClock, ShowCommand, String
+from .messages import ENDED, PLAYING, ClockPing, ClockPong, Prepacked, ShowClock, ShowCommand, String
 
 CLOCK_PERIOD = 0.1  # seconds between show clock samples
+MAX_PREPACKED = 256  # robots whose pongs are prepacked
 START_LEAD = 1.0  # seconds from start-up to show time 0: robots already waiting sync their clocks
 
 
@@ -33,7 +34,9 @@ class Conductor:
         self._clock_readers = 0  # robots matched to the clock at the last look (see `_reader_joined`)
         self.log_w = self.bus.writer(dds.show_topic(show, "commands"), ShowCommand, dds.LOG_QOS)
         self.pong_w = self.bus.writer(dds.show_topic(show, "pong"), ClockPong, dds.SYNC_QOS)
-        # pings are answered on arrival, on the DDS thread: t2 and t3 then bracket only the reply
+        # pings are answered on arrival, on the DDS thread: t2 and t3 then bracket only the reply.
+        # Each robot's pongs are prepacked (messages.Prepacked): 10 robots ping 100 times a second
+        self._pongs: dict[str, Prepacked] = {}
         self.ping_r = self.bus.reader(dds.show_topic(show, "ping"), ClockPing, dds.SYNC_QOS, on_data=self._answer)
         self.live_r = self.bus.reader(dds.show_topic(show, "command"), String, dds.ROS_QOS)
         self.seq = 0
@@ -64,7 +67,14 @@ class Conductor:
     def _answer(self, reader) -> None:
         t2 = self.clock()
         for p in dds.valid(reader.take(64)):
-            self.pong_w.write(ClockPong(p.robot, p.seq, p.t1, t2, self.clock()))
+            packed = self._pongs.get(p.robot)
+            if packed is None:
+                if len(self._pongs) >= MAX_PREPACKED:  # anyone may ping: a bounded table, then the slow way
+                    self.pong_w.write(ClockPong(p.robot, p.seq, p.t1, t2, self.clock()))
+                    continue
+                packed = self._pongs[p.robot] = Prepacked(
+                    lambda seq, t1, t2, t3, robot=p.robot: ClockPong(robot, seq, t1, t2, t3), ["I", "d", "d", "d"])
+            packed.write(self.pong_w, p.seq, p.t1, t2, self.clock())
 
     def poll(self) -> None:
         """Take live commands."""

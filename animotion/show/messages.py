@@ -3,6 +3,7 @@ so `ros2 topic echo` decodes them; see docs/ros2.md)."""
 # no `from __future__ import annotations`: cyclonedds resolves the field types at class creation
 
 import struct
+import threading
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -50,6 +51,27 @@ class ClockPong(IdlStruct, typename="animotion::msg::dds_::ClockPong_"):
     t2: float64  # conductor clock at receipt
     t3: float64  # conductor clock at reply
 
+    @classmethod
+    def deserialize(cls, data: bytes, has_header: bool = True, use_version_2: bool | None = None) -> "ClockPong":
+        """cyclonedds' deserialize, by hand for the little-endian encodings it writes (~2 us, not
+        ~13 us of its machinery): every robot receives every robot's pongs (one topic), 100 a
+        second at 10 robots. Anything else goes to cyclonedds (tests/test_show_messages.py)."""
+        align = _PONG_ALIGN.get(bytes(data[:4])) if has_header and use_version_2 is None else None
+        if align is not None and len(data) >= 8:
+            n = _U32.unpack_from(data, 4)[0]
+            at = 8 + n  # the name's bytes and its NUL
+            at += -(at - 4) % 4
+            end = at + 4 + (-(at + 4 - 4) % align) + 24
+            if 0 < n and end <= len(data) and data[7 + n] == 0:
+                seq = _U32.unpack_from(data, at)[0]
+                t1, t2, t3 = _3F64.unpack_from(data, end - 24)
+                return cls(bytes(data[8:7 + n]).decode("utf-8"), seq, t1, t2, t3)
+        return super().deserialize(data, has_header=has_header, use_version_2=use_version_2)
+
+
+_U32, _3F64 = struct.Struct("<I"), struct.Struct("<3d")
+_PONG_ALIGN = {b"\x00\x01\x00\x00": 8, b"\x00\x07\x00\x00": 4}  # encapsulation (XCDR1 / XCDR2, LE) -> doubles' alignment
+
 
 # ---------------------------------------------------------------- ROS 2
 
@@ -95,12 +117,13 @@ class Prepacked:
     only packs the numbers into a copy of those bytes. Exactly the bytes cyclonedds would have
     written (tests/test_show_messages.py). `build(*sentinels)` makes the sample; `formats` are
     the struct codes of its changing fields, in `build`'s argument order ("i", "I", "d", or
-    "10d" for a sequence of 10 doubles, passed as one sequence). One thread writes with it."""
+    "10d" for a sequence of 10 doubles, passed as one sequence)."""
 
     def __init__(self, build: Callable[..., object], formats: Sequence[str]):
         self._build = build
         self._structs = [struct.Struct("=" + f) for f in formats]
         self._args: tuple = ()
+        self._lock = threading.Lock()  # the sample is shared: its values are the writing thread's until sent
         self._layouts: dict[object, tuple[bytes, list[int]] | None] = {}  # version -> (template, offsets)
         self.sample = build(*self._sentinels())  # the instance handed to DataWriter.write
         self.sample.serialize = self._serialize  # an instance attribute wins over the class's method
@@ -126,9 +149,10 @@ class Prepacked:
         return template, offsets
 
     def write(self, writer, *values) -> None:
-        """One sample with these values for the changing fields."""
-        self._args = values
-        writer.write(self.sample)
+        """One sample with these values for the changing fields (from any thread: one at a time)."""
+        with self._lock:
+            self._args = values
+            writer.write(self.sample)
 
     def _serialize(self, buffer=None, endianness=None, use_version_2=None) -> bytes:
         if use_version_2 not in self._layouts:
