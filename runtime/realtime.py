@@ -54,3 +54,26 @@ def freeze_heap() -> None:
     loop (not in a library or a test: frozen objects' cycles are never collected)."""
     gc.collect()
     gc.freeze()
+
+
+def hurry(by: int = 5):
+    """Run ahead of the machine's other normal-priority work for a while (a show robot restarting
+    mid-show: its start-up is CPU-bound on cores the running robots keep busy): niceness lowered
+    by `by` where permitted (CAP_SYS_NICE or an rlimit, as for the motor loop's SCHED_FIFO), else
+    nothing. Returns the undo, which puts the niceness back (always permitted); idempotent."""
+    try:
+        before = os.getpriority(os.PRIO_PROCESS, 0)
+        os.setpriority(os.PRIO_PROCESS, 0, before - by)
+    except (AttributeError, OSError):  # not permitted, or no such call (Windows)
+        return lambda: None
+    done = []
+
+    def undo() -> None:
+        if not done:
+            done.append(True)
+            try:
+                os.setpriority(os.PRIO_PROCESS, 0, before)
+            except OSError:
+                pass
+
+    return undo

@@ -196,3 +196,17 @@ def test_percentiles_are_numpys_value_for_value_without_numpy_ma():
     probe = ("import sys, numpy as np; from animotion.runtime.motor.clock import LatenessStats; s = LatenessStats(refresh=1);"
              " [s.add(i * 1e-6) for i in range(50)]; s.percentiles(); print('numpy.ma' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.strip() == "False"
+
+
+def test_hurry_lowers_the_niceness_where_permitted_and_its_undo_puts_it_back():
+    # in a child: a failure must not leave the test process at another niceness
+    import subprocess
+    import sys
+
+    probe = ("import os; from animotion.runtime.realtime import hurry; p = lambda: os.getpriority(os.PRIO_PROCESS, 0);"
+             " a = p(); undo = hurry(3); b = p(); undo(); undo(); c = p(); print(a, b, c)")
+    a, b, c = map(int, subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.split())
+    assert c == a  # put back, once however often undone
+    assert b in (a, a - 3)  # lowered by 3 where permitted, else left alone
+    if b == a:
+        pytest.skip("lowering the niceness is not permitted here (no CAP_SYS_NICE, RLIMIT_NICE)")

@@ -131,3 +131,27 @@ def test_conductor_pongs_prepacked_from_two_threads_carry_their_own_values():
         t.join()
     got = [ClockPong.deserialize(b) for b in out.written]
     assert len(got) == 4000 and all(p.t1 == float(p.seq) for p in got)
+
+
+def test_the_conductors_liveliness_is_asked_when_it_changed_or_every_recheck():
+    from types import SimpleNamespace
+
+    from animotion.show.robot import LIVELINESS_RECHECK, ShowRobot
+
+    asked = []
+    alive = [1]
+
+    def status():
+        asked.append(1)
+        return SimpleNamespace(alive_count=alive[0])
+
+    robot = ShowRobot.__new__(ShowRobot)  # only the liveliness part: no DDS
+    robot.clock_r = SimpleNamespace(get_liveliness_changed_status=status)
+    robot._liveliness_changed, robot._liveliness_at, robot._alive_writers = True, float("-inf"), 0
+    assert robot.writers_alive(10.0) == 1 and len(asked) == 1
+    assert robot.writers_alive(10.0 + LIVELINESS_RECHECK / 2) == 1 and len(asked) == 1  # unchanged: not asked
+    alive[0] = 0
+    robot._liveliness()  # the listener, on a DDS thread: the conductor's writer went
+    assert robot.writers_alive(10.0 + LIVELINESS_RECHECK / 2) == 0 and len(asked) == 2
+    alive[0] = 1  # and back, unseen by the listener: asked again within LIVELINESS_RECHECK
+    assert robot.writers_alive(10.0 + LIVELINESS_RECHECK * 1.6) == 1 and len(asked) == 3

@@ -9,6 +9,8 @@ a second. However the run ends, the wheels are brought to 0.
 """
 from __future__ import annotations
 
+import os
+
 import click
 
 from animotion.cli.common import exit_with, load_program
@@ -30,6 +32,11 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
             rig_path: str | None, watchdog: float | None, log_path: str | None, rate: float,
             duration: float | None, seed: int, filter_name: str | None, join_show: str | None) -> None:
     """Run a behaviour or a scene live on a robot (the simulated one by default), from its idle behaviour."""
+    hurried = None
+    if join_show is not None and os.environ.get("ANIMOTION_JOIN_HURRY", "1") != "0":
+        from animotion.runtime.realtime import hurry
+
+        hurried = hurry()  # a (re)joining robot's start-up, up to its first show frame (show.join undoes it)
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
     from animotion.runtime.realtime import freeze_heap, keep_heap
@@ -46,7 +53,8 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
     if join_show is not None:  # a show says what to do: animotion/show/, docs/ros2.md
         from animotion.cli.show import join
 
-        if join(plan, join_show, rig, rate=rate, seed=seed, filter_name=filter_name, watchdog=watchdog, duration=duration):
+        if join(plan, join_show, rig, rate=rate, seed=seed, filter_name=filter_name, watchdog=watchdog, duration=duration,
+                hurried=hurried):
             exit_with(130)
         return
     runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name, idle=True)

@@ -94,7 +94,7 @@ def command(path: str, scene: str | None, show_name: str | None, duration: float
 
 
 def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | None, watchdog: float | None,
-         duration: float | None) -> bool:
+         duration: float | None, hurried=None) -> bool:
     """`animotion run ROBOT --join [NAME@]SHOW`: follow a show. Returns True when interrupted."""
     from animotion.cli import STARTED
     from animotion.runtime.motor.process import MotorProcess
@@ -163,4 +163,4 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     where = f" on {rig.port}" if rig.port else ""
     click.echo(f"robot {robot} joining show {show} on {rig.driver}{where} at {rate:g} Hz"
                + (f" for {duration:g} s" if duration is not None else "") + "  (Ctrl-C stops)")
-    return follower.run(motor, duration)
+    return follower.run(motor, duration, following=hurried)

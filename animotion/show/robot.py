@@ -224,10 +224,12 @@ class ShowRobot:
             # the last SPIN s polls the clock; sleep(0) still lets the DDS thread stamp a pong
             time.sleep(rem - SPIN if rem > SPIN else 0)
 
-    def run(self, motor, duration: float | None = None, until: Callable[[], bool] | None = None) -> bool:
+    def run(self, motor, duration: float | None = None, until: Callable[[], bool] | None = None,
+            following: Callable[[], None] | None = None) -> bool:
         """Feed the (started) motor process, following the show, until `duration` seconds
         have passed, `until()` is true, or Ctrl-C (returns True). However it ends, the
-        motor process is stopped (wheels to 0)."""
+        motor process is stopped (wheels to 0). `following()` is called once, when the first
+        show frame has been handed over (or the loop ends)."""
         self.motor = motor
         # a pong is stamped on arrival by the DDS thread: let it have the GIL soon (default 5 ms)
         switch, _ = sys.getswitchinterval(), sys.setswitchinterval(0.0005)
@@ -260,6 +262,9 @@ class ShowRobot:
                 if motor.aligned:  # its grid on the show's instants (in monotonic time: the motor's clock)
                     motor.align(instant + (time.monotonic() - self.clock()))
                 self.motor.send(frame, float(k) if self.following else -1.0)  # tag: the show frame (send log)
+                if self.following and following is not None:
+                    following()  # e.g. the start-up's priority put back (animotion/cli/run.py)
+                    following = None
                 if self.following and self._join_trace:
                     self.mark("handed_over")
                     self._write_marks()
@@ -280,6 +285,8 @@ class ShowRobot:
             interrupted = True
             self.say("interrupted: stopping the wheels")
         finally:
+            if following is not None:
+                following()
             sys.setswitchinterval(switch)
             self.bus.close()  # no DDS callbacks into a process winding down
             self.motor.stop()
