@@ -1,4 +1,4 @@
-"""The parser, built once from `act.lark` and committed as two generated modules.
+"""The parser, built once from `act.lark` and committed as three generated modules.
 
 Building the LALR parser costs ~0.4 s of CPU, most of it interegular's
 terminal-collision check (``strict=True``), which Lark runs on every build. So
@@ -19,7 +19,11 @@ and so none of their imports). Parsing therefore needs no `lark` package: a
 start that lints pays ~25 ms less than importing lark, and lark (with
 interegular) is needed only to build, here and in the tests.
 
-    python -m animotion.grammar.tables          # rewrite both generated modules
+A parse runs neither: `act_lean.py` holds the same parser as plain tables for the
+lean loop of `dsl/lalr.py` (`render_lean`, read from the standalone runtime's own
+objects), and Lark's runtime is loaded only to report a syntax error.
+
+    python -m animotion.grammar.tables          # rewrite the three generated modules
 """
 from __future__ import annotations
 
