@@ -67,7 +67,7 @@ class LeanParser:
         self._states = tables.STATES
         # a rule: (goto symbol, children, how to build) with "how" None for a `?rule` of one child
         # (the child stands for it as it is: Lark copies only its own span into its container's)
-        self._rules = [(origin, size, None if spec is None else _build(*spec)) for origin, size, spec in tables.RULES]
+        self._rules = [(origin, size, None if spec is None else _build(size, *spec)) for origin, size, spec in tables.RULES]
         self._start, self._end = tables.START, tables.END
         self._runs: dict[str, tuple[re.Pattern, ...]] = {}
         self._unions: dict[tuple[str, ...], re.Pattern] = {}
@@ -202,14 +202,16 @@ def _position(children: list, first: bool) -> tuple[int, int] | None:
     return None
 
 
-def _build(name: str, include: list, tail: int, expand1: bool):
+def _build(size: int, name: str, include: list, tail: int, expand1: bool):
     """The reduction of one rule: Lark's child filter, placeholders, single-child expansion and
     tree class (our `Node`, its children converted by `transform.convert`), with positions."""
-    plain = all(i == n and not splice and not nones for n, (i, splice, nones) in enumerate(include))
+    # every child kept, in order, nothing spliced or put before: the children are the node's
+    plain = len(include) == size and all(i == n and not splice and not nones
+                                         for n, (i, splice, nones) in enumerate(include))
     spliced = name[0] == "_"  # an inlined rule: its parent takes its children as they are
 
     def build(conv: ToAst, children: list):
-        if plain and len(include) == len(children):
+        if plain:
             kept = children if not tail else children + [None] * tail
         else:
             kept = []

@@ -1,15 +1,17 @@
-"""Lark parse tree → AST, during the parse. Purely structural: no lookups, no range checks.
+"""Parse tree → AST, during the parse. Purely structural: no lookups, no range checks.
 
-The parser is loaded with `Built` as its tree class, so the AST is made in the
-LALR parse itself, bottom-up, with no second walk over a finished tree: each
-node, as Lark makes it, turns its children (Lark nodes whose positions are
-complete by then, and tokens) into AST. Lark still filters children and
-propagates positions exactly as for its own trees. (Lark's `transformer=`
-option would do the same but cannot pass rules their positions.)
+The AST is made in the LALR parse itself, bottom-up, with no second walk over a
+finished tree: as each node is made, its children (nodes whose positions are
+complete by then, and tokens) are turned into AST by the rule methods of
+`ToAst` (`convert`). Both parsers do it this way: the lean one (`dsl/lalr.py`)
+with its `Node`s, and Lark's, loaded with `built_class()` as its tree class for
+a syntax error's context. Children are filtered and positions propagated as
+Lark does for its own trees. (Lark's `transformer=` option would do the same
+but cannot pass rules their positions.)
 
 Leaves (names, numbers, durations, rates, inputs, `t`) reach us as tokens and
-become AST leaves in `__default_token__`; rules get Lark's propagated
-positions through `meta`.
+become AST leaves in `__default_token__`; rules get the propagated positions
+through `meta`.
 """
 from __future__ import annotations
 
