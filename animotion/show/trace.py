@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from animotion.runtime.motor import clock
+
 
 @dataclass
 class Trace:
@@ -110,7 +112,8 @@ def read_commands(path: str | Path) -> np.ndarray:
 
 
 def percentiles(x: np.ndarray) -> tuple[float, float, float]:
-    """(p50, p99, max), or NaNs for no data."""
+    """(p50, p99, max), or NaNs for no data (the motor loop's own percentiles: numpy's values)."""
     if len(x) == 0:
         return (float("nan"),) * 3
-    return float(np.percentile(x, 50)), float(np.percentile(x, 99)), float(x.max())
+    p50, p99 = clock.percentiles(np.asarray(x, dtype=np.float64), (50, 99))
+    return p50, p99, float(np.max(x))
