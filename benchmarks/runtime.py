@@ -26,7 +26,7 @@ from naive import NaiveRuntime  # noqa: E402
 from animotion.compiler import build, compile_source  # noqa: E402
 from animotion.runtime import commands as C  # noqa: E402
 from animotion.runtime.engine import Runtime  # noqa: E402
-from animotion.runtime.realtime import freeze_heap, keep_heap  # noqa: E402
+from animotion.runtime.realtime import LiveHeap, keep_heap  # noqa: E402
 
 FUNCS = ["N1", "N2", "N3", "rsin", "rcos", "rsin(t / 3)", "0.8 * rsin(t / 3) + 0.2 * N1", "N2(t * 0.5)"]
 
@@ -135,11 +135,12 @@ def report_worst(plan, rate: float, budget_ms: float, goal_ms: float | None = No
     rt = Runtime(plan, rate=rate, behaviour="CALM", filter="NERVOUS")
     tm(rt.prime)
     prime = tm.wall
-    freeze_heap()  # as run, puppet and preview do after prime: no full collection in a live frame
+    heap = LiveHeap(1.0 / rate, clock=lambda: rt.time).start()  # as the live loops do: collections between frames
     tm(rt.step)
     first, first_cpu = tm.wall, tm.cpu
     for _ in range(int(rate)):
         rt.step()
+        heap.idle()
     after, after_cpu = [], []
     cmds = (C.Select("HAPPY"), C.Look(0.3, 0.6), C.Drive(0.4, 0.1), C.Select("SURPRISED"), C.Look(0.7, 0.4), C.Drive(-0.3, 0.2))
     for cmd in cmds:
@@ -153,9 +154,12 @@ def report_worst(plan, rate: float, budget_ms: float, goal_ms: float | None = No
             tm(rt.step)
             worst, worst_cpu = max(worst, tm.wall + extra_w), max(worst_cpu, tm.cpu + extra_c)
             extra_w = extra_c = 0.0
+            heap.idle(tm.wall / 1e3)
         after.append(worst), after_cpu.append(worst_cpu)
         for _ in range(int(0.2 * rate)):
             rt.step()
+            heap.idle()
+    heap.stop()
     worst, worst_cpu = max(first, *after), max(first_cpu, *after_cpu)
     goal = f", goal {goal_ms:g} ms" if goal_ms else ""
     aim = f"; goal {goal_ms:g} ms: {_verdict(worst_cpu <= goal_ms)}" if goal_ms else ""
@@ -176,7 +180,9 @@ def report_puppeteer(plan, seconds: float, rate: float = 1000.0, budget_ms: floa
     moods = ["HAPPY", "CALM", "NERVOUS", "SURPRISED", "SLEEPY", "AFRAID", "CUTE", "ANGRY"]
     rt = Runtime(plan, rate=rate, behaviour="CALM", filter="NERVOUS")
     rt.prime()
-    freeze_heap()
+    # as the live loops do: collections between frames, after a quiet one (on the session's clock: the
+    # frames here run faster than real time)
+    heap = LiveHeap(1.0 / rate, clock=lambda: rt.time).start()
     n, every = int(seconds * rate), int(0.1 * rate)
     wall, cpu = np.empty(n), np.empty(n)
     clock, cclock = time.perf_counter_ns, time.thread_time_ns
@@ -192,6 +198,8 @@ def report_puppeteer(plan, seconds: float, rate: float = 1000.0, budget_ms: floa
                 rt.command(C.Drive(float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-0.5, 0.5))))
         rt.step()
         wall[i], cpu[i] = clock() - t0, cclock() - c0
+        heap.idle(wall[i] / 1e9)  # after the frame went out, as live_loop does
+    heap.stop()
     ms, cms = wall / 1e6, cpu / 1e6
     over, over_cpu = int((ms > budget_ms).sum()), int((cms > budget_ms).sum())
     print(
@@ -201,6 +209,8 @@ def report_puppeteer(plan, seconds: float, rate: float = 1000.0, budget_ms: floa
         f" p99.9 {pct(cms, 99.9):.2f} ms, max {cms.max():.2f} ms"
         f"\n    frames over the {budget_ms:g} ms budget: {over_cpu} of {n} in CPU time (goal 0: {_verdict(over_cpu == 0)}),"
         f" {over} in wall time ({_verdict(over == 0)})"
+        f"\n    garbage collections between frames (LiveHeap): {heap.collections[0]} young, {heap.collections[1]} full,"
+        f" the longest {heap.longest * 1e3:.2f} ms (automatic ones, inside steps, took up to ~2.5 ms)"
     )
 
 

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import gc
 import os
+import time
 from functools import cache
 
 # glibc's mallopt parameters (malloc.h)
@@ -54,6 +55,70 @@ def freeze_heap() -> None:
     loop (not in a library or a test: frozen objects' cycles are never collected)."""
     gc.collect()
     gc.freeze()
+
+
+class LiveHeap:
+    """The cyclic garbage collector of a live loop: between frames, never inside one.
+
+    `start()` collects, freezes what lives now (`freeze_heap`) and turns automatic
+    collection off; the loop calls `idle(spent)` after each frame went out, with the
+    seconds its step took. CPython collects whenever allocations outnumber frees by 700,
+    wherever that happens: a puppeteer at 1 kHz had one young collection of 1.7-2.5 ms (the
+    objects made since the freeze that still live: plans, states, blocks) inside a step
+    every ~8 s, over the 1 ms frame budget. The runtime makes no cyclic garbage (none in
+    60 s of that session; tests/test_realtime_schedule.py), so collecting later loses
+    nothing; other parts of the process (a web server's threads, an exception's traceback)
+    may, and their cycles are still collected: the young generations every `young_every`
+    s, in the first frame after that whose step took under a quarter of a period (after a
+    command's frames, which have work to do; at most `young_every` s more), everything
+    every `full_every` s (the survivors since the freeze: ~2 ms at 1 kHz, so rare).
+    `stop()` turns automatic collection back on if it was on."""
+
+    QUIET = 0.25  # of a period: a step under this is a quiet frame, after which a collection fits
+
+    def __init__(self, period: float, *, young_every: float = 1.0, full_every: float = 300.0, clock=time.monotonic) -> None:
+        self.period, self.young_every, self.full_every, self.clock = float(period), young_every, full_every, clock
+        self.collections = [0, 0]  # young, full: done by idle()
+        self.longest = 0.0  # the longest of them, seconds
+        self._was_enabled = self._started = False
+        self._young = self._full = 0.0
+
+    def start(self) -> "LiveHeap":
+        self._was_enabled = gc.isenabled()
+        freeze_heap()
+        gc.disable()
+        self._young = self._full = self.clock()
+        self._started = True
+        return self
+
+    def idle(self, spent: float = 0.0) -> bool:
+        """After a frame went out (its step took `spent` s): collect if one is due. True: it did."""
+        if not self._started:
+            return False
+        now = self.clock()
+        due = now - self._young
+        if due < self.young_every or (spent > self.QUIET * self.period and due < 2 * self.young_every):
+            return False
+        full = now - self._full >= self.full_every
+        t0 = time.perf_counter()
+        gc.collect(2 if full else 1)
+        self.longest = max(self.longest, time.perf_counter() - t0)
+        self.collections[1 if full else 0] += 1
+        self._young = now
+        if full:
+            self._full = now
+        return True
+
+    def stop(self) -> None:
+        if self._started and self._was_enabled:
+            gc.enable()
+        self._started = False
+
+    def __enter__(self) -> "LiveHeap":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
 
 
 def hurry(by: int = 5):

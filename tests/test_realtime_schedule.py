@@ -240,3 +240,77 @@ def test_a_command_at_a_time_that_is_no_number_is_refused_and_the_run_goes_on(pe
         rt.command_at(C.Select("HAPPY"), when)
     frames = np.array([rt.step() for _ in range(200)])
     assert np.isfinite(frames).all()
+
+
+def _python(code: str) -> list[str]:
+    """Run `code` in a fresh interpreter (the collector's settings are process-wide) and
+    return its printed words."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+
+
+def test_a_live_heap_collects_between_frames_after_a_quiet_one_and_gives_the_collector_back():
+    """LiveHeap: automatic collection off from start(); idle() collects the young
+    generations once `young_every` s have passed, after a quiet frame (a step under a
+    quarter of a period), or after twice that whatever the frames; everything every
+    `full_every` s; stop() turns automatic collection back on. A cycle made meanwhile is
+    collected by the next idle() collection (its weak reference goes dead then, not before)."""
+    out = _python(
+        "import gc, weakref\n"
+        "from animotion.runtime.realtime import LiveHeap\n"
+        "now = [0.0]\n"
+        "class Cycle:\n"
+        "    pass\n"
+        "def cycle():\n"
+        "    c = Cycle(); c.me = c; r = weakref.ref(c); del c; return r\n"
+        "heap = LiveHeap(0.001, young_every=1.0, full_every=10.0, clock=lambda: now[0])\n"
+        "print(heap.idle(), gc.isenabled())\n"  # not started: nothing, automatic on
+        "heap.start()\n"
+        "print(gc.isenabled())\n"
+        "r = cycle()\n"
+        "for _ in range(5000):\n"
+        "    [[] for _ in range(3)]\n"  # allocations that would have triggered collections
+        "print(r() is not None, heap.idle(0.0))\n"  # not due yet
+        "now[0] = 1.0\n"
+        "print(heap.idle(0.0009), r() is not None)\n"  # due, but after a busy frame: waits
+        "print(heap.idle(0.0001), r() is None, *heap.collections)\n"  # a quiet one: collected
+        "r = cycle(); now[0] = 3.0\n"
+        "print(heap.idle(0.0009), r() is None)\n"  # twice due: even after a busy frame
+        "now[0] = 10.0\n"
+        "print(heap.idle(0.0), *heap.collections)\n"  # the full one
+        "heap.stop()\n"
+        "print(gc.isenabled())\n"
+    )
+    assert out == ["False", "True", "False", "True", "False", "False", "True", "True", "True", "1", "0",
+                   "True", "True", "True", "2", "1", "True"], out
+
+
+def test_the_runtime_makes_no_cyclic_garbage_in_a_live_session(pet):
+    """What lets LiveHeap collect only between frames, seldom: a puppeteer's session at 1 kHz
+    (the filter on, a command every 100 ms: behaviours, gaze, drives; plans built, blocks and
+    rebuilds staged and dropped) leaves nothing for the cyclic collector — everything it
+    drops is freed by reference counting."""
+    out = _python(
+        "import gc\n"
+        "import numpy as np\n"
+        "from animotion.compiler import build\n"
+        "from animotion.runtime import commands as C\n"
+        "from animotion.runtime.engine import Runtime\n"
+        "rt = Runtime(build('pet.act').plan, rate=1000.0, behaviour='CALM', filter='NERVOUS')\n"
+        "rt.prime()\n"
+        "gc.collect(); gc.disable()\n"
+        "rng = np.random.default_rng(5)\n"
+        "moods = ['HAPPY', 'CALM', 'NERVOUS', 'SURPRISED', 'SLEEPY', 'AFRAID']\n"
+        "for i in range(6000):\n"
+        "    if i and i % 100 == 0:\n"
+        "        k = (i // 100) % 3\n"
+        "        rt.command(C.Select(moods[(i // 300) % len(moods)]) if k == 0 else\n"
+        "                   C.Look(float(rng.uniform(0.2, 0.8)), 0.5) if k == 1 else\n"
+        "                   C.Drive(float(rng.uniform(-0.5, 0.5)), 0.1))\n"
+        "    rt.step()\n"
+        "print(rt.compositor.plans_built, gc.collect())\n"
+    )
+    built, garbage = map(int, out)
+    assert built >= 5 and garbage == 0, out

@@ -9,6 +9,7 @@ relative DOF at 0.
 from __future__ import annotations
 
 import math
+import time
 from typing import Callable
 
 import click
@@ -98,11 +99,13 @@ def measured(motor, dof_names) -> tuple[list[float | None] | None, dict[int, str
 
 def live_loop(runtime, motor, rate: float, *, duration: float | None, until_done: bool,
               each_frame: Callable[[], bool] | None = None, each_second: Callable[[], None] | None = None,
-              view=None) -> bool:
+              view=None, heap=None) -> bool:
     """Step the runtime in real time and feed the motor process until the duration,
     the end of the scene, `each_frame()` returning False, or Ctrl-C. Returns True
     when interrupted. The motor process is always stopped on the way out. `view`
-    (`robot_view`): what the robot does, drawn as it goes."""
+    (`robot_view`): what the robot does, drawn as it goes. `heap` (a started
+    `realtime.LiveHeap`): its collections run after a frame went out, and it is stopped
+    on the way out."""
     from animotion.runtime.motor.clock import FixedRateClock
 
     clock = FixedRateClock(rate)
@@ -118,8 +121,11 @@ def live_loop(runtime, motor, rate: float, *, duration: float | None, until_done
             clock.wait()
             if each_frame is not None and not each_frame():
                 break
+            t0 = time.perf_counter()
             y = runtime.step()
             motor.send(y)
+            if heap is not None:
+                heap.idle(time.perf_counter() - t0)
             if view is not None and view.due(runtime.time):
                 view.update(runtime.time, y, runtime.status(), *measured(motor, runtime.plan.dof_names))
             if duration is not None and runtime.time >= duration:
@@ -143,6 +149,8 @@ def live_loop(runtime, motor, rate: float, *, duration: float | None, until_done
         click.echo("interrupted: stopping" + (" the wheels" if wheels else ""), err=True)
     finally:
         motor.stop()
+        if heap is not None:
+            heap.stop()
         if view is not None:
             view.__exit__(None, None, None)  # the cursor back before the closing lines
         for msg in motor.events():

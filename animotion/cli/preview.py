@@ -71,16 +71,17 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
         check_take(record_path, path)
         record = (record_path, import_text(path, record_path))
     plan, _ = load_program(path)
-    from animotion.runtime.realtime import freeze_heap, keep_heap
+    from animotion.runtime.realtime import LiveHeap, keep_heap
 
     keep_heap()  # freed memory is reused, not faulted in again inside a live frame
+    heap = LiveHeap(1.0 / rate)
     try:
         server = PreviewServer(plan, source=path, rate=rate, seed=seed, behaviour=behaviour, scene=scene,
                                filter=filter_name, host=host, port=port, allow_origins=allow_origins, verbose=verbose,
-                               record=record)
+                               record=record, heap=heap)
     except OSError as e:
         raise AnimotionError(f"cannot listen on {host}:{port}: {e.strerror or e}") from None
-    freeze_heap()  # primed: no full garbage collection of the program's objects in a live frame
+    heap.start()  # primed: no garbage collection inside a live frame (realtime.py)
 
     import signal  # here, not at the top: `animotion --help` imports this module for its summary
 
@@ -113,6 +114,7 @@ def command(path: str, behaviour: str | None, scene: str | None, rate: float, se
         interrupted = False
     finally:
         server.stop()
+        heap.stop()
         signal.signal(signal.SIGTERM, previous)
     if interrupted:
         exit_with(130)

@@ -85,7 +85,7 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
     from animotion.runtime.input_devices import keyboard_pages
     from animotion.runtime.motor.process import MotorProcess
     from animotion.runtime.puppet import Kill, Puppeteer, PuppetMap, Quit
-    from animotion.runtime.realtime import freeze_heap, keep_heap
+    from animotion.runtime.realtime import LiveHeap, keep_heap
 
     check_rate(rate, duration, watchdog)
     plan, _ = load_program(path)
@@ -98,10 +98,10 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
 
         recorder = start_recording(record_path, path, plan, runtime, seed)
     runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
-    freeze_heap()  # no full garbage collection of the program's objects in a live frame
     mapping = PuppetMap(plan, faces=faces, moods=moods)
     puppeteer = Puppeteer(mapping)
     controller = open_controller(input_spec, keyboard_pages(mapping))
+    heap = LiveHeap(1.0 / rate).start()  # no garbage collection inside a live frame (realtime.py)
     motor = MotorProcess(rig, rate, watchdog=watchdog)
     view = robot_view(plan)
     try:
@@ -143,7 +143,7 @@ def command(path, input_spec, behaviour, faces, moods, driver, port, rig_path, w
             report_refused()
 
         interrupted = live_loop(runtime, motor, rate, duration=duration, until_done=False,
-                                each_frame=each_frame, each_second=each_second, view=view)
+                                each_frame=each_frame, each_second=each_second, view=view, heap=heap)
         refused = controller.take_report()
         if refused:  # the view has closed: a plain line
             click.echo(refused, err=True)

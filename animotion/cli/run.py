@@ -39,7 +39,7 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
         hurried = hurry()  # a (re)joining robot's start-up, up to its first show frame (show.join undoes it)
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
-    from animotion.runtime.realtime import freeze_heap, keep_heap
+    from animotion.runtime.realtime import LiveHeap, keep_heap
 
     if join_show is not None and (behaviour is not None or scene is not None):
         raise click.UsageError("--join follows the show's commands: leave out --behaviour and --scene")
@@ -59,12 +59,12 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
         return
     runtime = Runtime(plan, rate=rate, seed=seed, scene=scene, behaviour=behaviour, filter=filter_name, idle=True)
     runtime.prime()  # the filter's look-ahead is filled before the motor's watchdog starts counting
-    freeze_heap()  # no full garbage collection of the program's objects in a live frame
+    heap = LiveHeap(1.0 / rate).start()  # no garbage collection inside a live frame (realtime.py)
     motor = MotorProcess(rig, rate, watchdog=watchdog)
     motor.start()  # DriverError (e.g. a missing port) is reported by run_guarded
     where = f" on {rig.port}" if rig.port else ""
     playing = scene or behaviour or plan.behaviour_names[plan.idle_behaviour]
     click.echo(f"running {playing} on {rig.driver}{where} at {rate:g} Hz"
                + (f" for {duration:g} s" if duration is not None else "") + "  (Ctrl-C stops)")
-    if live_loop(runtime, motor, rate, duration=duration, until_done=scene is not None, view=robot_view(plan)):
+    if live_loop(runtime, motor, rate, duration=duration, until_done=scene is not None, view=robot_view(plan), heap=heap):
         exit_with(130)

@@ -148,7 +148,8 @@ class PreviewSession:
     """A Runtime stepped in real time by its own thread; frames fan out to streams."""
 
     def __init__(self, plan: Plan, *, rate: float = 30.0, seed: int = 0, behaviour: str | None = None,
-                 scene: str | None = None, filter: str | None = None, record: tuple[str, str] | None = None):
+                 scene: str | None = None, filter: str | None = None, record: tuple[str, str] | None = None,
+                 heap=None):
         if not 0 < rate <= MAX_RATE:
             raise CommandError(f"the preview runs at up to {MAX_RATE:g} Hz, not {rate:g}")
         self.plan = plan
@@ -172,6 +173,7 @@ class PreviewSession:
         self.seed = seed
         self.record_to = record  # (take path, what it imports): where the page's Record button writes
         self.recorder = None
+        self.heap = heap  # a `realtime.LiveHeap` (the CLI's): its collections run between frames
 
     # -- lifecycle
     def start(self) -> None:
@@ -213,7 +215,10 @@ class PreviewSession:
                     # far behind (a suspended laptop, a starved CPU): resync rather than burst
                     self.overruns += 1
                     t0 = time.perf_counter() - k * period
+                t = time.perf_counter()
                 self._publish()
+                if self.heap is not None:
+                    self.heap.idle(time.perf_counter() - t)
                 k += 1
         except Exception as e:  # a bug: report it once, the CLI notices the thread ended
             self.failure = f"{type(e).__name__}: {e}"
@@ -485,9 +490,9 @@ class PreviewServer:
     def __init__(self, plan: Plan, *, source: str = "", rate: float = 30.0, seed: int = 0,
                  behaviour: str | None = None, scene: str | None = None, filter: str | None = None,
                  host: str = "127.0.0.1", port: int = 0, allow_origins: Iterable[str] = (), verbose: bool = False,
-                 record: tuple[str, str] | None = None):
+                 record: tuple[str, str] | None = None, heap=None):
         self.session = PreviewSession(plan, rate=rate, seed=seed, behaviour=behaviour, scene=scene, filter=filter,
-                                      record=record)
+                                      record=record, heap=heap)
         self.info = plan_info(plan, source=source, rate=self.session.rate, stream_rate=self.session.stream_rate,
                               seed=seed, behaviour=behaviour, scene=scene, filter=filter)
         self.info["record"] = record[0] if record else None  # the page shows its Record button only then
