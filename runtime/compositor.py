@@ -131,7 +131,7 @@ class Compositor:
         if len(active):
             phases = dyn.phases(t, active)
             inputs = dyn.inp.position(t) if self.any_inputs else None
-            lay = self._plan(dyn, t, memo, steady, active)
+            lay = yield from self._plan_staged(dyn, t, memo, steady, active)
             yield from self._accumulate(lay, phases, inputs, w[:, active], steady, num, den)
         # the paper's convex sum; a DOF no weighted action covers sits at rest
         if steady:  # one row of weights: divide the sums in place
@@ -165,6 +165,8 @@ class Compositor:
             return memo.act, memo.presence, memo.w, memo.active, memo.kappa
         ts = t[:1] if steady else t
         act = dyn.activations(ts)
+        if not steady:
+            yield
         presence = dyn.presences(ts)
         if not steady:
             yield
@@ -178,13 +180,15 @@ class Compositor:
             memo.keep(act, presence, w, active, kappa)
         return act, presence, w, active, kappa
 
-    def _plan(self, dyn: Dynamics, t: np.ndarray, memo: "_Steady", steady: bool, active: np.ndarray) -> "_Layout":
-        """The evaluation plan of a block at times t whose active actions are `active` (a new
-        one built whole: within an evaluation's stage, as measured best; foresight stages it)."""
+    def _plan_staged(self, dyn: Dynamics, t: np.ndarray, memo: "_Steady", steady: bool,
+                     active: np.ndarray) -> Generator[None, None, "_Layout"]:
+        """The evaluation plan of a block at times t whose active actions are `active` (a
+        new one in stages: up to ~1.5 ms of numbering that would otherwise fill a frame
+        where foresight did not build it ahead)."""
         if steady and memo.lay is not None and t[0] >= memo.clocks_from:
             return memo.lay
         clocks, settled = self._clocks(dyn, t, memo, active)
-        lay = self._layout(active, clocks)
+        lay = yield from self._layout_staged(active, clocks)
         if steady and settled:
             memo.lay, memo.clocks_from = lay, float(memo.warp_end[active].max())
         return lay
@@ -250,16 +254,12 @@ class Compositor:
             mix = mix * _smoothstep(t / FILTER_START)[:, None]
         return 1.0 + mix @ self.filter_delta if len(self.filter_delta) else np.ones((N, N_BANDS + 1))
 
-    def _layout(self, active: np.ndarray, clocks: tuple) -> "_Layout":
-        """The evaluation plan for these active actions on these clocks (cached: between
-        commands every block has the same one)."""
-        return drain(self._layout_staged(active, clocks))
-
     def _layout_staged(self, active: np.ndarray, clocks: tuple) -> Generator[None, None, "_Layout"]:
         """`_layout`, a new plan built in stages of ~0.1 ms (a cached one at once)."""
         key = (active.tobytes(), clocks)
         lay = self._layouts.pop(key, None)
         if lay is None:
+            yield  # what came before in this stage (the key, a block's phases) is enough
             lay = yield from _Layout.staged(self, active, clocks)
             self.plans_built += 1
             # one built in between (a block's, while this one was foreseen) is the same plan
@@ -292,11 +292,14 @@ class Compositor:
             hi *= R[lay.func[lay.var_rows]]
             hi += lo
             v[lay.var_rows] = hi
+        yield
         wz = np.empty((M + 1, 1 if steady else N))
         wz[M] = 0.0
         wz[:M] = w[0, lay.col][:, None] if steady else w[:, lay.col].T
         v[:M] *= wz[:M]
         num[lay.dofs] = v[lay.slots].sum(axis=0)
+        if not steady:
+            yield
         den[lay.dofs] = wz[lay.slots].sum(axis=0)
 
 
@@ -364,6 +367,7 @@ class _Layout:
         low_c = np.array([c for c, _, _ in lows])
         high_c = np.array([c for c, _, _ in highs])
         self.low, self.span = low_c[:, None], (high_c - low_c)[:, None]  # NaN where one moves
+        yield
         var = np.flatnonzero(~(np.isfinite(low_c) & np.isfinite(high_c)))
         self.var_rows = var
         self.var_low, self.var_high = low_c[var][:, None], high_c[var][:, None]

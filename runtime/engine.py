@@ -37,6 +37,9 @@ CHUNK = 16384  # frames per batch block: big enough for numpy, small enough for 
 LEAD_TIME = 0.008
 LEAD_FROM = 500.0  # Hz: slower runtimes act on a command at once (a frame has time for it)
 STAGE_BUDGET = 0.3  # of a frame period: a step advances a staged block while under it
+# seconds: what the next stage is taken to cost at least (stages differ: after a few short ones
+# of a plan's numbering may come one of ~0.3 ms, which "as long as the last" let run past the budget)
+STAGE_GUESS = 0.15e-3
 STREAM_BLOCK = 128  # frames a block of the per-frame stream (rates up to 60 Hz): docs/filterbank.md
 
 
@@ -196,6 +199,7 @@ class Runtime:
         self._block_c = self._block_w = None  # coarse path: the block's coefficients and weights
         self._next_block: tuple | None = None  # the block after it, computed in a quiet frame
         self._staged: tuple[int, Staged] | None = None  # (start, its evaluation in stages): the next block
+        self._block_stages = [0] * 8  # stages the last blocks' evaluations took (pacing the next one)
         # plans built ahead for commands that may come: (state, its behaviours' targets,
         # behaviours left, time); see _foresee
         self._foreseen: tuple | None = None
@@ -257,6 +261,7 @@ class Runtime:
         x = np.empty((len(t), D)) if out is None else out
         act = np.empty((len(t), B))
         gains = np.empty((len(t), 8)) if self.filtering else None
+        yield from self.timeline.materialize_staged(t, before)
         for sl, dyn in self.timeline.segments(t, before):
             if sl.start == 0:
                 yield  # the states are made: a stage of their own after a command
@@ -507,7 +512,12 @@ class Runtime:
                 return False
             self._staged = (start, Staged(self._block_staged(start)))
         staged = self._staged[1]
-        if self._advance_within(staged, t0):
+        # paced to be done by its start (what is left then runs in that frame): the stages
+        # left over the frames before it, the block taken to have as many as the recent
+        # ones (or, past that, twice what it has had: a plan is being built for it)
+        expect = max(max(self._block_stages), 2 * staged.stages)
+        if self._advance_within(staged, t0, at_least=-(-(expect - staged.stages) // max(1, start - n))):
+            self._block_stages = self._block_stages[1:] + [staged.stages]
             self._next_block, self._staged = staged.result(), None
         return True
 
@@ -546,6 +556,7 @@ class Runtime:
             events = self._resolve(C.Select(self.plan.behaviour_names[b]), t)
         except CommandError:  # not one a Select can name: nothing to foresee
             return
+        yield
         hypo = state.copy()  # the state a Select of b would lead to
         for ev in events:
             hypo.apply(ev)
@@ -555,17 +566,18 @@ class Runtime:
             yield
             yield from self.compositor.build_plan_staged(key)
 
-    def _advance_within(self, staged: Staged, t0: float) -> bool:
-        """Advance `staged` while the next stage (as long as the last) still ends within
-        STAGE_BUDGET of this frame (the step began at perf_counter `t0`): one stage at least.
-        True when it is done."""
+    def _advance_within(self, staged: Staged, t0: float, at_least: int = 1) -> bool:
+        """Advance `staged` `at_least` stages (one at least), then while the next stage (as
+        long as the last, and at least STAGE_GUESS) still ends within STAGE_BUDGET of this
+        frame (the step began at perf_counter `t0`). True when it is done."""
         budget = STAGE_BUDGET * self.period
         while True:
             s0 = time.perf_counter()
             if staged.advance():
                 return True
+            at_least -= 1
             now = time.perf_counter()
-            if now + (now - s0) - t0 > budget:
+            if at_least <= 0 and now + max(now - s0, STAGE_GUESS) - t0 > budget:
                 return False
 
     def command(self, cmd: C.Command) -> None:

@@ -437,6 +437,10 @@ class FilterStream:
         self._ring = np.zeros((2 * cap, N_COEFFS, d))
         # a second ring for deferred rebuilds, swapped in at their switch
         self._spare: np.ndarray | None = np.zeros_like(self._ring) if self._reserve_spare else None
+        if self._reserve_spare:  # and their window and cascade buffers, written once: faulted in now
+            window, cascade = self._rebuild_buffers(bank.lookahead + 1 + self._lead[0], (d,))
+            for buf in (window, *cascade):
+                buf.fill(0.0)
         # per-frame gain coefficients, fetched with the source (same frame ranges, so a
         # caller computing both at once computes each frame once), in the level-0 slots
         self._cring = np.zeros((2 * cap, N_COEFFS))

@@ -57,6 +57,10 @@ class Programs:
         self._fast = [self._specialize(code) for code in self.code]
         self.constants = self.constant.tolist()  # the same, as floats (NaN: not a constant)
 
+    def has_stack(self, which: tuple[int, ...]) -> bool:
+        """Whether `stacked_tables(which)` is made already."""
+        return which in self._stacks
+
     def stacked_tables(self, which: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Noise tables `which` stacked [K, PERIOD + 1] (one table: itself), prepared for
         `noise.noise_prepared`."""
@@ -199,8 +203,12 @@ class Batch:
             keep.append(row)
         for row in keep:
             if row[0] == _K_NOISE:
-                row[1] = programs.stacked_tables(tuple(a for a, _ in row[5]))
+                which = tuple(a for a, _ in row[5])
+                if not programs.has_stack(which):
+                    yield  # a new stack of noise tables (~0.1 ms each): a stage of its own
+                row[1] = programs.stacked_tables(which)
                 row[5] = tuple(vn for _, vn in row[5])
+        yield
         self.nodes = [tuple(r) for r in keep]
         self.size = len(nodes)
         # the nodes in runs of about STAGE_WEIGHT (a lookup weighs more than arithmetic):
@@ -223,9 +231,8 @@ class Batch:
         one evaluation over several frames (runtime/staged.py).  Returns the values."""
         regs: list = [None] * self.size
         noise = noise_mod.noise_prepared
-        for k, nodes in enumerate(self.runs):
-            if k:
-                yield
+        for nodes in self.runs:
+            yield  # (the first too: what the caller did before, a block's phases, is a stage)
             self._run(nodes, regs, taus, inputs, noise)
         for e, vn in enumerate(self.outputs):
             out[e] = regs[vn]  # a constant (a float) fills its row

@@ -286,6 +286,14 @@ class Timeline:
         while self._advance(until):
             pass
 
+    def materialize_staged(self, t: np.ndarray, before: float | None = None) -> Iterator[None]:
+        """What `segments(t, before)` makes first (the states of the events up to then), a
+        state a stage (runtime/staged.py): after a command each is ~0.1-0.2 ms."""
+        if len(t):
+            until = float(t[-1]) if before is None else min(float(t[-1]), before)
+            while self._advance(until):
+                yield
+
     def state_after(self, k: int) -> Dynamics:
         while len(self._states) <= k:
             if not self._advance():
@@ -318,7 +326,8 @@ class Timeline:
         (the filter's causal look-ahead never sees a scheduled or derived future event)."""
         if len(t) == 0:
             return
-        self._materialize(float(t[-1]) if before is None else min(float(t[-1]), before))
+        for _ in self.materialize_staged(t, before):
+            pass
         times = self._times
         last = len(times) if before is None else bisect.bisect_left(times, before)
         first, end = bisect.bisect_right(times, float(t[0])), bisect.bisect_right(times, float(t[-1]))

@@ -31,8 +31,7 @@ class Channels:
 
     def copy(self) -> "Channels":
         c = Channels.__new__(Channels)
-        for name in self.__slots__:
-            setattr(c, name, getattr(self, name).copy())
+        c.t0, c.p0, c.v0, c.target, c.dur = self.t0.copy(), self.p0.copy(), self.v0.copy(), self.target.copy(), self.dur.copy()
         return c
 
     def _s(self, t: np.ndarray, idx) -> np.ndarray:
