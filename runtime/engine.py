@@ -513,9 +513,9 @@ class Runtime:
             self._staged = (start, Staged(self._block_staged(start)))
         staged = self._staged[1]
         # paced to be done by its start (what is left then runs in that frame): the stages
-        # left over the frames before it, the block taken to have as many as the recent
-        # ones (or, past that, twice what it has had: a plan is being built for it)
-        expect = max(max(self._block_stages), 2 * staged.stages)
+        # left over the frames before it, the block taken to have as many as the recent ones
+        # usually take (their median), or past that twice what it has had (a plan is being built)
+        expect = max(sorted(self._block_stages)[len(self._block_stages) // 2], 2 * staged.stages)
         if self._advance_within(staged, t0, at_least=-(-(expect - staged.stages) // max(1, start - n))):
             self._block_stages = self._block_stages[1:] + [staged.stages]
             self._next_block, self._staged = staged.result(), None
