@@ -37,6 +37,9 @@ CHUNK = 16384  # frames per batch block: big enough for numpy, small enough for 
 LEAD_TIME = 0.008
 LEAD_FROM = 500.0  # Hz: slower runtimes act on a command at once (a frame has time for it)
 STAGE_BUDGET = 0.3  # of a frame period: a step advances a staged block while under it
+# frames between trims of the command history (`_forget`): what it frees (a few hundred small
+# arrays a second of puppeteering) costs a frame ~0.04 ms this often, ~0.35 ms at 4096
+FORGET_EVERY = 512
 # seconds: what the next stage is taken to cost at least (stages differ: after a few short ones
 # of a plan's numbering may come one of ~0.3 ms, which "as long as the last" let run past the budget)
 STAGE_GUESS = 0.15e-3
@@ -372,12 +375,12 @@ class Runtime:
             y = fr.x[i]  # a row of a block never read again: the caller's
         self.time = n / self.rate
         self.frame = n + 1
-        if n % 4096 == 4095:
+        if n % FORGET_EVERY == FORGET_EVERY - 1:
             self._forget()
         return y  # float64[D] that nothing else holds: the caller may keep or change it
 
     def _forget(self) -> None:
-        """Keep a long puppet session's command history bounded (every 4096 frames): what
+        """Keep a long puppet session's command history bounded (every FORGET_EVERY frames): what
         no frame from now on reads, the filter's history included, goes."""
         keep = (self._bank.history / self._bank.rate if self._bank is not None else 0.0) + 1.0
         self.timeline.forget_before(self.time - keep)
@@ -459,7 +462,7 @@ class Runtime:
             self._coarse.start_at(q)
         elif self._stream is not None:
             self._stream.start_at(q)
-        if q // 4096 > skipped // 4096:  # a step on the way would have forgotten the old history
+        if q // FORGET_EVERY > skipped // FORGET_EVERY:  # a step on the way would have forgotten the old history
             self._forget()
 
     def _enter(self, n: int, since: float | None = None) -> None:
