@@ -182,13 +182,19 @@ class Compositor:
 
     def _plan_staged(self, dyn: Dynamics, t: np.ndarray, memo: "_Steady", steady: bool,
                      active: np.ndarray) -> Generator[None, None, "_Layout"]:
-        """The evaluation plan of a block at times t whose active actions are `active` (a
-        new one in stages: up to ~1.5 ms of numbering that would otherwise fill a frame
-        where foresight did not build it ahead)."""
+        """The evaluation plan of a block at times t whose active actions are `active`: a
+        new one (foresight did not build it ahead) built whole in a stage of its own,
+        ~0.2-0.8 ms. In stages it came late in the block's (~10 more), which the block
+        after a command, due a few frames later, then had to run several a frame."""
         if steady and memo.lay is not None and t[0] >= memo.clocks_from:
             return memo.lay
         clocks, settled = self._clocks(dyn, t, memo, active)
-        lay = yield from self._layout_staged(active, clocks)
+        new = not self.has_plan((active, clocks))
+        if new:
+            yield
+        lay = drain(self._layout_staged(active, clocks))
+        if new:
+            yield
         if steady and settled:
             memo.lay, memo.clocks_from = lay, float(memo.warp_end[active].max())
         return lay
@@ -259,7 +265,6 @@ class Compositor:
         key = (active.tobytes(), clocks)
         lay = self._layouts.pop(key, None)
         if lay is None:
-            yield  # what came before in this stage (the key, a block's phases) is enough
             lay = yield from _Layout.staged(self, active, clocks)
             self.plans_built += 1
             # one built in between (a block's, while this one was foreseen) is the same plan

@@ -352,7 +352,8 @@ class Runtime:
                 w, first = self._block_w
                 y = self._coarse.at(n, fr.x[i], self._block_c[i], w[i], int(first[i]))
                 # the next block's evaluation under way comes first: it cannot wait past its start
-                staged = self._staged is not None and self._compute_ahead(n, t0)
+                # (after a switch or a block in this frame, only what its pacing cannot leave)
+                staged = self._staged is not None and self._compute_ahead(n, t0, busy=self._computed + stream.heavy != heavy)
                 # a command's rebuild, a slice a frame (a frame that did other heavy work skips it while it can)
                 busy = self._coarse.work(n, busy=staged or self._computed + stream.heavy != heavy) or staged
                 # then at most one optional piece of work, in a frame that did none: the bands' next
@@ -500,12 +501,14 @@ class Runtime:
             return start, fr, None, None
         return start, fr, self._coarse.coeffs(fr.gains), self._coarse.weights(start, start + len(fr.x))
 
-    def _compute_ahead(self, n: int, t0: float) -> bool:
+    def _compute_ahead(self, n: int, t0: float, busy: bool = False) -> bool:
         """In a quiet frame: the block after the current one, if it is due within 16 frames
         (so that its refill does not land in a frame that already has work: a rebuild's
         switch, a slice), in stages while this step is under STAGE_BUDGET of a frame
         (started at perf_counter `t0`).  The same frames a refill would compute; a
-        command drops them.  True: it did some."""
+        command drops them.  `busy`: this frame did heavy work already — only the stages
+        the frames left could not take at the same pace.  True: it did some, or is under
+        way and skipped a busy frame."""
         fr = self._block_fr
         if fr is None or self._next_block is not None:
             return False
@@ -519,7 +522,11 @@ class Runtime:
         # left over the frames before it, the block taken to have as many as the recent ones
         # usually take (their median), or past that twice what it has had (a plan is being built)
         expect = max(sorted(self._block_stages)[len(self._block_stages) // 2], 2 * staged.stages)
-        if self._advance_within(staged, t0, at_least=-(-(expect - staged.stages) // max(1, start - n))):
+        left, frames = expect - staged.stages, max(1, start - n)
+        pace = -(-left // frames)
+        if busy and frames > 1 and -(-left // (frames - 1)) <= pace:
+            return True
+        if self._advance_within(staged, t0, at_least=pace):
             self._block_stages = self._block_stages[1:] + [staged.stages]
             self._next_block, self._staged = staged.result(), None
         return True
