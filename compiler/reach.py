@@ -78,6 +78,7 @@ class Meter:
         self.programs = Programs(plan)
         self.tau = local_time()
         self._measured: dict[tuple, Reach] = {}
+        self._values: dict[tuple, np.ndarray] = {}  # `prefetch`'s values of input-free programs a `measure` reads
         self._table: tuple[list, ...] | None = None
         self._keys: dict[int, tuple] = {}
 
@@ -119,9 +120,14 @@ class Meter:
         at_lo: dict[str, float] = {}
         at_hi: dict[str, float] = {}
         names = self.plan.input_names
+        # a program that reads no input has the same values at every corner: run once
+        fixed = {p: self._values.get(self._key(p)) for p in progs if not self.channels(p)}
         for row in self._corners(channels):
             inputs = np.broadcast_to(row, (len(self.tau), len(row)))
-            values = [self.programs.run(p, self.tau, inputs) for p in progs]
+            for p, v in fixed.items():
+                if v is None:
+                    fixed[p] = self.programs.run(p, self.tau, inputs)
+            values = [fixed[p] if p in fixed else self.programs.run(p, self.tau, inputs) for p in progs]
             v = combine(*values) if combine is not None else values[0]
             v = np.broadcast_to(v, self.tau.shape)
             vmin, vmax = float(np.min(v)), float(np.max(v))
@@ -132,9 +138,11 @@ class Meter:
                 hi, at_hi = vmax, used
         return Reach(lo, hi, at_lo, at_hi)
 
-    def prefetch(self, progs: Iterable[int]) -> None:
+    def prefetch(self, progs: Iterable[int], keep: Iterable[int] = ()) -> None:
         """Measure together those of `progs` that read no input (their one corner: the defaults),
-        for `program` to find: one `Batch` over the local time computes a subexpression they
+        for `program` to find, and run with them those of `keep` that read none, whose values
+        `measure` then reads instead of running them (the function of a mapping whose LOW or
+        HIGH reads an input): one `Batch` over the local time computes a subexpression they
         share (a noise table at `t`, `t / 3`) once, and gives each program exactly its
         `Programs.run` values, so each Reach is `measure`'s, bit for bit."""
         todo: dict[tuple, int] = {}
@@ -143,12 +151,18 @@ class Meter:
                 key = self._key(p)
                 if key not in self._measured:
                     todo.setdefault(key, p)
-        if len(todo) < 2:
+        kept: dict[tuple, int] = {}
+        for p in keep:
+            if p >= 0 and self.programs.constants[p] != self.programs.constants[p] and not self.channels(p):
+                key = self._key(p)
+                if key not in self._values and key not in todo:
+                    kept.setdefault(key, p)
+        if len(todo) + len(kept) < 2:
             return
         base = np.asarray(self.plan.input_default, dtype=float)
         inputs = np.broadcast_to(base, (len(self.tau), len(base)))
-        batch = Batch(self.programs, [(0, p) for p in todo.values()])
-        values = batch.run(self.tau[None, :], inputs, np.empty((len(todo), len(self.tau))))
+        evals = [(0, p) for p in (*todo.values(), *kept.values())]
+        values = Batch(self.programs, evals).run(self.tau[None, :], inputs, np.empty((len(evals), len(self.tau))))
         for key, v in zip(todo, values):
             lo, hi = np.inf, -np.inf  # as `measure` takes them (a NaN leaves them)
             vmin, vmax = float(np.min(v)), float(np.max(v))
@@ -157,10 +171,20 @@ class Meter:
             if vmax > hi:
                 hi = vmax
             self._measured[key] = Reach(lo, hi, {}, {})
+        for key, v in zip(kept, values[len(todo):]):
+            self._values[key] = v
 
     def mappings(self, pairs: list[tuple[int, int]]) -> list[Reach | None]:
         """`mapping` of each (action, dof), their functions measured together (`prefetch`)."""
-        self.prefetch(fn for fn in (self._linear(a, d) for a, d in pairs) if fn is not None)
+        linear: list[int] = []
+        keep: list[int] = []  # the input-free programs of the mappings `measure` sweeps
+        for a, d in pairs:
+            fn = self._linear(a, d)
+            if fn is not None:
+                linear.append(fn)
+            elif (progs := self._programs(a, d)) is not None:
+                keep.extend(progs)
+        self.prefetch(linear, keep)
         return [self.mapping(a, d) for a, d in pairs]
 
     def _programs(self, action: int, dof: int) -> tuple[int, int, int] | None:

@@ -27,3 +27,16 @@ def test_mappings_measured_together_are_each_ones_measure(path):
     alone = [one.mapping(a, d) for a, d in pairs]
     assert [_as_tuple(r) for r in together] == [_as_tuple(r) for r in alone]
     assert sum(r is not None for r in together) >= 1
+
+
+def test_a_swept_mappings_input_free_function_runs_once_in_the_batch():
+    """pet.act's head follows gaze.x in LOW and HIGH: its function, which reads no input, is run
+    with the batch (not once per corner of the sweep), and the reach is the same."""
+    plan = compile_file(ROOT / "library" / "pet.act").plan
+    a, d = plan.action_names.index("NEUTRAL HEAD"), plan.dof_names.index("HEADYAW")
+    meter = Meter(plan)
+    low, high, fn = meter._programs(a, d)
+    assert meter.channels(low) and not meter.channels(fn)
+    together = meter.mappings([(a, d), (a, plan.dof_names.index("HEADPITCH"))])[0]
+    assert meter._key(fn) in meter._values
+    assert _as_tuple(together) == _as_tuple(Meter(plan).mapping(a, d))
