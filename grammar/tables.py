@@ -1,4 +1,4 @@
-"""The parser, built once from `act.lark` and committed as three generated modules.
+"""The parser, built once from `act.lark` and committed as generated modules.
 
 Building the LALR parser costs ~0.4 s of CPU, most of it interegular's
 terminal-collision check (``strict=True``), which Lark runs on every build. So
@@ -21,9 +21,11 @@ interegular) is needed only to build, here and in the tests.
 
 A parse runs neither: `act_lean.py` holds the same parser as plain tables for the
 lean loop of `dsl/lalr.py` (`render_lean`, read from the standalone runtime's own
-objects), and Lark's runtime is loaded only to report a syntax error.
+objects), and Lark's runtime is loaded only to report a syntax error. Its scanner's
+regular expressions come compiled in `act_sre.py` (`dsl/lalr.py: render_compiled`: code
+for this interpreter's `re`; another interpreter compiles them as usual).
 
-    python -m animotion.grammar.tables          # rewrite the three generated modules
+    python -m animotion.grammar.tables          # rewrite the four generated modules
 """
 from __future__ import annotations
 
@@ -375,6 +377,12 @@ def main() -> None:
 
             importlib.reload(lark_standalone)
         print(f"wrote {path}")
+    # the scanner's compiled unions (act_sre.py) from the new lean tables, by their owner, the lean
+    # parser of the layer above (in a process of its own: this one has the old tables loaded)
+    import subprocess
+    import sys
+
+    subprocess.run([sys.executable, "-c", "from animotion.dsl.lalr import write_compiled; write_compiled()"], check=True)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ includes every node's span (file, lines and columns), so positions count too.
 from __future__ import annotations
 
 import random
+import re
 import sys
 from pathlib import Path
 
@@ -193,3 +194,43 @@ def test_stale_lean_tables_fall_back_to_larks_parser(monkeypatch):
 def test_regenerating_the_lean_tables_gives_the_committed_file():
     committed = tables.generated_path("act_lean.py").read_text(encoding="utf-8")
     assert tables.render_lean() == committed, "grammar/act_lean.py is stale: run `python -m animotion.grammar.tables`"
+
+
+def test_the_committed_compiled_unions_are_this_interpreters_and_complete():
+    """act_sre.py holds every union the scanner may compile, coded as this interpreter's `re`
+    codes it (on another interpreter it is not used: see the next test)."""
+    from animotion.grammar import act_sre
+
+    if act_sre.KEY != lalr.sre_key():
+        pytest.skip(f"act_sre.py is for {act_sre.KEY}, this interpreter is {lalr.sre_key()}")
+    committed = tables.generated_path("act_sre.py").read_text(encoding="utf-8")
+    assert lalr.render_compiled() == committed, "grammar/act_sre.py is stale: run `python -m animotion.grammar.tables`"
+    assert sorted(act_sre.PATTERNS) == sorted(lalr.lean().patterns())
+    for pattern in act_sre.PATTERNS:
+        ours, theirs = lalr.compiled(pattern), re.compile(pattern)
+        assert type(ours) is type(theirs)
+        assert (ours.pattern, ours.flags, ours.groups, ours.groupindex) == (theirs.pattern, theirs.flags, theirs.groups, theirs.groupindex)
+
+
+def test_compiled_unions_of_another_interpreter_are_compiled_here(monkeypatch):
+    from animotion.grammar import act_sre
+
+    pattern = next(iter(act_sre.PATTERNS))
+    lalr._ready.cache_clear()
+    monkeypatch.setattr(act_sre, "KEY", ("another", (9, 9), 0, 0, 0))
+    monkeypatch.setattr(act_sre, "PATTERNS", {pattern: (0, (), 0, {}, ())})  # code no interpreter accepts
+    try:
+        assert lalr.compiled(pattern).groupindex == re.compile(pattern).groupindex
+    finally:
+        lalr._ready.cache_clear()
+
+
+def test_the_lean_parse_with_compiled_unions_is_the_parse_with_re_compile(monkeypatch):
+    """The same AST from unions made by `re.compile` (as on another interpreter)."""
+    text = (ROOT / "library" / "pet.act").read_text(encoding="utf-8")
+    with building("pet.act") as conv:
+        ready = repr(conv.root(lalr.LeanParser(act_lean).parse(normalize_newlines(text), conv)))
+    monkeypatch.setattr(lalr, "compiled", re.compile)
+    with building("pet.act") as conv:
+        plain = repr(conv.root(lalr.LeanParser(act_lean).parse(normalize_newlines(text), conv)))
+    assert ready == plain
