@@ -48,7 +48,10 @@ def _i(*shape, fill=0):
     return field(default_factory=lambda: np.full(shape, fill, dtype=np.int32))
 
 
-@dataclass
+# eq=False, repr=False: equality by value means little for a Plan (`==` of its arrays is
+# ambiguous: numpy raises) and its fields' repr is pages long; so no generated __eq__ or
+# __repr__ (their source built and compiled was ~2 ms of every start that lowers a program)
+@dataclass(eq=False, repr=False)
 class Plan:
     robot: str = ""
     sources: list[str] = field(default_factory=list)
@@ -141,6 +144,10 @@ class Plan:
     ev_b: np.ndarray = _f(0)
 
     op_names: list[str] = field(default_factory=lambda: [op.name for op in OPS])
+
+    def __repr__(self) -> str:
+        return (f"<Plan {self.robot!r}: {self.n_dofs} DOFs, {len(self.code)} instructions, {self.n_actions} actions,"
+                f" {self.n_behaviours} behaviours, {len(self.scene_names)} scenes>")
 
     # ------------------------------------------------------------ sizes & lookups
     @property
