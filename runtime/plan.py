@@ -11,7 +11,7 @@ A actions, B behaviours, F filters, S scenes, E scene events.
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -48,11 +48,15 @@ def _i(*shape, fill=0):
     return field(default_factory=lambda: np.full(shape, fill, dtype=np.int32))
 
 
-# eq=False, repr=False: equality by value means little for a Plan (`==` of its arrays is
-# ambiguous: numpy raises) and its fields' repr is pages long; so no generated __eq__ or
-# __repr__ (their source built and compiled was ~2 ms of every start that lowers a program)
-@dataclass(eq=False, repr=False)
+# A dataclass for `fields` (the file format is its fields), without the methods the decorator
+# writes as source and compiles at every start (~4 ms of a lint, for 64 fields): __init__ is
+# one loop over the fields (keywords only, as every caller passes them); equality by value
+# means little for a Plan (`==` of its arrays is ambiguous: numpy raises) and its fields'
+# repr is pages long. The docstring spares the decorator writing one from the signature.
+@dataclass(init=False, eq=False, repr=False)
 class Plan:
+    """A compiled program: its tables, by the names and indices of the module docstring."""
+
     robot: str = ""
     sources: list[str] = field(default_factory=list)
 
@@ -144,6 +148,18 @@ class Plan:
     ev_b: np.ndarray = _f(0)
 
     op_names: list[str] = field(default_factory=lambda: [op.name for op in OPS])
+
+    def __init__(self, **values: object) -> None:
+        for f in _FIELDS:
+            if f.name in values:
+                value = values.pop(f.name)
+            elif f.default_factory is not MISSING:
+                value = f.default_factory()
+            else:
+                value = f.default
+            setattr(self, f.name, value)
+        if values:
+            raise TypeError(f"Plan has no field {sorted(values)[0]!r}")
 
     def __repr__(self) -> str:
         return (f"<Plan {self.robot!r}: {self.n_dofs} DOFs, {len(self.code)} instructions, {self.n_actions} actions,"
@@ -323,3 +339,6 @@ class Plan:
     def describe_event(self, e: int) -> str:
         what = describe(self, int(self.ev_kind[e]), int(self.ev_target[e]), float(self.ev_a[e]))
         return f"at {self.ev_time[e]:g} s {what}"
+
+
+_FIELDS = fields(Plan)  # what Plan.__init__ sets, in order
