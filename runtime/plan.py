@@ -23,7 +23,6 @@ from .commands import BUILTIN_INPUTS, BUILTIN_RANGES  # noqa: F401 - the plan's 
 from .events import NAMES as EVENT_NAMES
 from .events import Kind, describe
 from .ops import OP_INDEX, OPS
-from .plan_check import build_plan, read_archive
 
 PLAN_FORMAT = 2  # 2: drives
 
@@ -219,6 +218,8 @@ class Plan:
     def load(path: str | Path) -> "Plan":
         """Read and check a plan file: PlanError for anything a valid plan cannot hold
         (runtime/plan_check.py), so a loaded plan is safe to run."""
+        from .plan_check import build_plan, read_archive  # here: a lint lowers to a Plan, and never reads one
+
         meta, arrays = read_archive(path)
         version = meta.pop("format", None)
         if version != PLAN_FORMAT:

@@ -118,9 +118,10 @@ def test_lint_loads_no_plotting_and_no_serial(tmp_path):
         assert family(mods, heavy) == [], f"`animotion lint` imported {heavy}"
     # what only writing a file, reading a plan or building the grammar needs (~20 ms of imports)
     # (logging: Lark's runtime sets up its logger at its first use, which a parse never reaches;
-    # json: lint lowers to a Plan but neither reads nor writes one, nor a command)
+    # json, zlib and the plan file's checks: lint lowers to a Plan but neither reads nor writes
+    # one, nor a command)
     for needed_elsewhere in ("secrets", "hashlib", "zipfile", "tempfile", "importlib.resources", "signal", "pprint",
-                             "logging", "json"):
+                             "logging", "json", "zlib", "animotion.runtime.plan_check"):
         assert needed_elsewhere not in mods, f"`animotion lint` imported {needed_elsewhere}"
 
 
