@@ -11,6 +11,7 @@ their inputs in practice, so the extremes lie there).
 from __future__ import annotations
 
 import itertools
+import math
 from typing import Iterable
 
 import numpy as np
@@ -32,6 +33,11 @@ MAX_CORNERS = 64  # at most 6 inputs swept jointly; beyond, a sample of the corn
 _KIND = [op.kind for op in OPS]
 _INPUT_KIND = {i for i, op in enumerate(OPS) if op.kind == "input"}
 _TRIGGER = next(i for i, op in enumerate(OPS) if op.name == "trigger")
+_NAME = [op.name for op in OPS]
+# Ops whose result lies in [0, 1] whatever their argument (in floating point too: `noise`'s
+# docstring, sin and cos in [-1, 1] halved and shifted, u in [0, 1] squared and scaled)
+_UNIT = {"noise", "rsin", "rcos", "smoothstep", "ease_in", "ease_out", "frac"}
+ROUNDING = 1e-15  # relative widening of a bound per rounded operation (a rounding is <= 2**-53)
 
 
 class Reach(Frozen):
@@ -81,6 +87,8 @@ class Meter:
         self._values: dict[tuple, np.ndarray] = {}  # `prefetch`'s values of input-free programs a `measure` reads
         self._table: tuple[list, ...] | None = None
         self._keys: dict[int, tuple] = {}
+        self._bounds: dict[int, tuple[float, float] | None] = {}
+        self._timeless: dict[int, bool] = {}
 
     def channels(self, p: int) -> list[int]:
         """Input channels program p reads, through its trigger shapes too."""
@@ -97,6 +105,58 @@ class Meter:
                 elif op == _TRIGGER:
                     stack.append(int(self.plan.trig_shape[a]))
         return sorted(found)
+
+    def bound(self, action: int, dof: int) -> tuple[float, float] | None:
+        """Bounds of every value `mapping(action, dof)` can measure (None: unmapped, or no bound
+        known, e.g. through a keyframed curve): interval arithmetic over its programs, every
+        rounded operation widened, for the local times and input values `measure` samples. A
+        rule may skip measuring a mapping whose bounds show it cannot reach what it looks for."""
+        progs = self._programs(action, dof)
+        if progs is None:
+            return None
+        low, high, func = (self._bounded(p) for p in progs)
+        if low is None or high is None or func is None:
+            return None
+        return _apply("add", low, _apply("mul", _apply("sub", high, low), func))  # as `mapping` combines them
+
+    def _bounded(self, p: int) -> tuple[float, float] | None:
+        """`_bound` of program p over the local times `measure` samples, once per program."""
+        if p not in self._bounds:
+            self._bounds[p] = self._bound(p, (0.0, float(PERIOD)))
+        return self._bounds[p]
+
+    def _bound(self, p: int, time: tuple[float, float]) -> tuple[float, float] | None:
+        """[low, high] holding program p's every value for local times in `time` and inputs in
+        their domains, in floating point (each rounding widens it); None if not known. Every
+        interval known is finite, so no value is NaN (which `measure` would pass over)."""
+        plan, regs = self.plan, {}
+        for op, dst, a, b, c in self.programs.code[p]:
+            kind, name = _KIND[op], _NAME[op]
+            arg = regs.get(b if kind == "table" else a)  # a unary op's argument, a table's
+            if kind == "const":
+                v = float(plan.consts[a])
+                r = (v, v)
+            elif kind == "time":
+                r = time
+            elif kind == "input":
+                r = input_domain(plan, a)
+            elif arg is None and (kind in ("unary", "table")):
+                r = None
+            elif name in _UNIT:
+                r = (-ROUNDING, 1.0 + ROUNDING)
+            elif name in ("sin", "cos"):
+                r = (-1.0, 1.0)
+            elif name == "trigger":  # the shape at u in [0, 1] (0 between events: its start)
+                r = self._bound(int(plan.trig_shape[a]), (0.0, 1.0))
+            elif kind == "table":  # a keyframed curve
+                r = None
+            else:
+                args = [regs.get(x) for x in ((a,) if kind == "unary" else (a, b) if kind == "binary" else (a, b, c))]
+                r = None if any(x is None for x in args) else _apply(name, *args)
+            if r is None or not (math.isfinite(r[0]) and math.isfinite(r[1])):
+                return None
+            regs[dst] = r
+        return regs.get(self.programs.out[p])
 
     def _corners(self, channels: list[int]) -> list[np.ndarray]:
         """Input rows [I] for every combination of the channels' domain ends."""
@@ -127,7 +187,7 @@ class Meter:
             for p, v in fixed.items():
                 if v is None:
                     fixed[p] = self.programs.run(p, self.tau, inputs)
-            values = [fixed[p] if p in fixed else self.programs.run(p, self.tau, inputs) for p in progs]
+            values = [fixed[p] if p in fixed else self._run(p, inputs) for p in progs]
             v = combine(*values) if combine is not None else values[0]
             v = np.broadcast_to(v, self.tau.shape)
             vmin, vmax = float(np.min(v)), float(np.max(v))
@@ -137,6 +197,15 @@ class Meter:
             if vmax > hi:
                 hi, at_hi = vmax, used
         return Reach(lo, hi, at_lo, at_hi)
+
+    def _run(self, p: int, inputs: np.ndarray) -> np.ndarray:
+        """Program p over the local time with these inputs; one that reads neither time nor a
+        table (`gaze.x - 0.06`) has one value: computed once, as at every time."""
+        if self._timeless.get(p) is None:
+            self._timeless[p] = all(_KIND[row[0]] not in ("time", "table") for row in self.programs.code[p])
+        if self._timeless[p]:
+            return np.broadcast_to(self.programs.run(p, self.tau[:1], inputs[:1]), self.tau.shape)
+        return self.programs.run(p, self.tau, inputs)
 
     def prefetch(self, progs: Iterable[int], keep: Iterable[int] = ()) -> None:
         """Measure together those of `progs` that read no input (their one corner: the defaults),
@@ -244,3 +313,48 @@ class Meter:
                          int(plan.trig_seed[a]), self._key(int(plan.trig_shape[a])))
             rows.append((op, dst, a, b, c, *extra))
         return tuple(rows)
+
+
+def _widened(low: float, high: float) -> tuple[float, float]:
+    """[low, high] widened by a rounding of either end (and of the operation that made them)."""
+    e = ROUNDING * max(abs(low), abs(high)) + 1e-300
+    return low - e, high + e
+
+
+def _apply(name: str, *args: tuple[float, float] | None) -> tuple[float, float] | None:
+    """The interval of op `name` over argument intervals (None: unbounded or not known)."""
+    if any(x is None for x in args):
+        return None
+    if name == "neg":
+        (lo, hi), = args
+        return -hi, -lo
+    if name == "abs":
+        (lo, hi), = args
+        return (0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi))), max(abs(lo), abs(hi))
+    if name in ("min", "max", "clamp"):  # exact in floating point
+        (alo, ahi), (blo, bhi) = args[:2]
+        r = (min(alo, blo), min(ahi, bhi)) if name == "min" else (max(alo, blo), max(ahi, bhi))
+        if name == "clamp":
+            (clo, chi) = args[2]
+            r = (min(r[0], clo), min(r[1], chi))
+        return r
+    if name == "add":
+        (alo, ahi), (blo, bhi) = args
+        return _widened(alo + blo, ahi + bhi)
+    if name == "sub":
+        (alo, ahi), (blo, bhi) = args
+        return _widened(alo - bhi, ahi - blo)
+    if name == "mul":
+        (alo, ahi), (blo, bhi) = args
+        products = [x * y for x in (alo, ahi) for y in (blo, bhi)]
+        return _widened(min(products), max(products))
+    if name == "div":
+        (alo, ahi), (blo, bhi) = args
+        if blo <= 0.0 <= bhi:  # a divisor that may be 0 (or near it): not bounded here
+            return None
+        quotients = [x / y for x in (alo, ahi) for y in (blo, bhi)]
+        return _widened(min(quotients), max(quotients))
+    if name == "mix":  # a + (b - a) * t, as `ops._mix` computes it
+        a, b, t = args
+        return _apply("add", a, _apply("mul", _apply("sub", b, a), t))
+    return None

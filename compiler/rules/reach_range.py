@@ -5,7 +5,9 @@ LOW and HIGH inside the range say little: `(ARM, 0.1, 0.9, sin)` swings from
 drive.turn` reaches 2 at a full diagonal stick. The motor layer clamps such
 motion flat against the limit. So this rule measures what the lowered
 mapping actually reaches (`compiler/reach.py`, the runtime's own evaluator)
-and says by how much it leaves the range.
+and says by how much it leaves the range. A mapping whose bounds (interval
+arithmetic over its programs, `Meter.bound`) lie in the range cannot leave it
+and is not measured: most of a program's mappings.
 """
 from __future__ import annotations
 
@@ -20,6 +22,10 @@ TOLERANCE = 1e-6  # normalized units: rounding, not motion
 # as it goes, and expected. Beyond this share of the travel it is a flattened
 # scan or a saturated wheel, and worth a warning.
 INPUT_MARGIN = 0.1
+
+
+def _inside(bound: tuple[float, float] | None, lo: float, hi: float) -> bool:
+    return bound is not None and bound[0] >= lo - TOLERANCE / 2 and bound[1] <= hi + TOLERANCE / 2
 
 
 def _inputs(at: dict[str, float]) -> str:
@@ -48,8 +54,12 @@ def leaves_range(model, ctx):
             a, d = action_index.get(action.name.text), dof_index.get(m.dof.text)
             if a is not None and d is not None:
                 found.append((m, a, d))
-    reaches = lowered(model, ctx).meter.mappings([(a, d) for _, a, d in found]) if found else []
+    meter = lowered(model, ctx).meter
     dof_lo, dof_hi = plan.dof_lo.tolist(), plan.dof_hi.tolist()
+    # measured only where it may leave the range: bounds inside it (by less than the tolerance)
+    # bound every value measuring could find, so such a mapping has nothing to report
+    found = [(m, a, d) for m, a, d in found if not _inside(meter.bound(a, d), dof_lo[d], dof_hi[d])]
+    reaches = meter.mappings([(a, d) for _, a, d in found]) if found else []
     for (m, a, d), reach in zip(found, reaches):
         if reach is None:
             continue
