@@ -37,6 +37,7 @@ _NAME = [op.name for op in OPS]
 # Ops whose result lies in [0, 1] whatever their argument (in floating point too: `noise`'s
 # docstring, sin and cos in [-1, 1] halved and shifted, u in [0, 1] squared and scaled)
 _UNIT = {"noise", "rsin", "rcos", "smoothstep", "ease_in", "ease_out", "frac"}
+TIME = (0.0, float(PERIOD))  # the local times `measure` samples lie in this
 ROUNDING = 1e-15  # relative widening of a bound per rounded operation (a rounding is <= 2**-53)
 
 
@@ -89,9 +90,16 @@ class Meter:
         self._keys: dict[int, tuple] = {}
         self._bounds: dict[int, tuple[float, float] | None] = {}
         self._timeless: dict[int, bool] = {}
+        self._channels: dict[int, list[int]] = {}
 
     def channels(self, p: int) -> list[int]:
-        """Input channels program p reads, through its trigger shapes too."""
+        """Input channels program p reads, through its trigger shapes too (once per program)."""
+        found = self._channels.get(p)
+        if found is None:
+            found = self._channels[p] = self._read_channels(p)
+        return found
+
+    def _read_channels(self, p: int) -> list[int]:
         found: list[int] = []
         stack, seen = [p], set()
         while stack:
@@ -109,26 +117,40 @@ class Meter:
     def bound(self, action: int, dof: int) -> tuple[float, float] | None:
         """Bounds of every value `mapping(action, dof)` can measure (None: unmapped, or no bound
         known, e.g. through a keyframed curve): interval arithmetic over its programs, every
-        rounded operation widened, for the local times and input values `measure` samples. A
-        rule may skip measuring a mapping whose bounds show it cannot reach what it looks for."""
+        rounded operation widened, for the local times `measure` samples, at each corner of
+        the inputs it sweeps (so `gaze.x - 0.06 .. gaze.x + 0.06` is 0.12 wide at each). A rule
+        may skip measuring a mapping whose bounds show it cannot reach what it looks for."""
         progs = self._programs(action, dof)
         if progs is None:
             return None
-        low, high, func = (self._bounded(p) for p in progs)
-        if low is None or high is None or func is None:
-            return None
-        return _apply("add", low, _apply("mul", _apply("sub", high, low), func))  # as `mapping` combines them
+        channels = self.inputs_of(action, dof)
+        corners = [{c: (float(row[c]), float(row[c])) for c in channels} for row in self._corners(channels)] if channels else [{}]
+        low, high = math.inf, -math.inf
+        for at in corners:
+            lo, hi, fn = (self._bounded(p) if not self.channels(p) else self._bound(p, TIME, at) for p in progs)
+            r = _apply("add", lo, _apply("mul", _apply("sub", hi, lo), fn))  # as `mapping` combines them
+            if r is None:
+                return None
+            low, high = min(low, r[0]), max(high, r[1])
+        return low, high
+
+    def inputs_of(self, action: int, dof: int) -> list[int]:
+        """The input channels a mapping reads (those `measure` sweeps; its Reach then names
+        their values at its low and high)."""
+        progs = self._programs(action, dof)
+        return [] if progs is None else sorted({c for p in progs for c in self.channels(p)})
 
     def _bounded(self, p: int) -> tuple[float, float] | None:
-        """`_bound` of program p over the local times `measure` samples, once per program."""
+        """`_bound` of a program that reads no input, once per program."""
         if p not in self._bounds:
-            self._bounds[p] = self._bound(p, (0.0, float(PERIOD)))
+            self._bounds[p] = self._bound(p, TIME, {})
         return self._bounds[p]
 
-    def _bound(self, p: int, time: tuple[float, float]) -> tuple[float, float] | None:
-        """[low, high] holding program p's every value for local times in `time` and inputs in
-        their domains, in floating point (each rounding widens it); None if not known. Every
-        interval known is finite, so no value is NaN (which `measure` would pass over)."""
+    def _bound(self, p: int, time: tuple[float, float], inputs: dict[int, tuple[float, float]]) -> tuple[float, float] | None:
+        """[low, high] holding program p's every value for local times in `time` and input
+        channels in `inputs` (else in their domains), in floating point (each rounding widens
+        it); None if not known. Every interval known is finite, so no value is NaN (which
+        `measure` would pass over)."""
         plan, regs = self.plan, {}
         for op, dst, a, b, c in self.programs.code[p]:
             kind, name = _KIND[op], _NAME[op]
@@ -139,7 +161,7 @@ class Meter:
             elif kind == "time":
                 r = time
             elif kind == "input":
-                r = input_domain(plan, a)
+                r = inputs.get(a) or input_domain(plan, a)
             elif arg is None and (kind in ("unary", "table")):
                 r = None
             elif name in _UNIT:
@@ -147,7 +169,7 @@ class Meter:
             elif name in ("sin", "cos"):
                 r = (-1.0, 1.0)
             elif name == "trigger":  # the shape at u in [0, 1] (0 between events: its start)
-                r = self._bound(int(plan.trig_shape[a]), (0.0, 1.0))
+                r = self._bound(int(plan.trig_shape[a]), (0.0, 1.0), inputs)
             elif kind == "table":  # a keyframed curve
                 r = None
             else:

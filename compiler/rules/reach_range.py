@@ -24,8 +24,15 @@ TOLERANCE = 1e-6  # normalized units: rounding, not motion
 INPUT_MARGIN = 0.1
 
 
-def _inside(bound: tuple[float, float] | None, lo: float, hi: float) -> bool:
-    return bound is not None and bound[0] >= lo - TOLERANCE / 2 and bound[1] <= hi + TOLERANCE / 2
+def _within(meter, a: int, d: int, lo: float, hi: float) -> bool:
+    """Whether mapping (a, d) is bounded within what the rule allows (below, as `leaves_range`
+    takes it: a reach read at some input values is allowed INPUT_MARGIN; half the tolerance
+    spare for the roundings between)."""
+    bound = meter.bound(a, d)
+    if bound is None:
+        return False
+    allowed = INPUT_MARGIN * (hi - lo) if meter.inputs_of(a, d) else TOLERANCE
+    return bound[0] >= lo - allowed + TOLERANCE / 2 and bound[1] <= hi + allowed - TOLERANCE / 2
 
 
 def _inputs(at: dict[str, float]) -> str:
@@ -56,9 +63,9 @@ def leaves_range(model, ctx):
                 found.append((m, a, d))
     meter = lowered(model, ctx).meter
     dof_lo, dof_hi = plan.dof_lo.tolist(), plan.dof_hi.tolist()
-    # measured only where it may leave the range: bounds inside it (by less than the tolerance)
-    # bound every value measuring could find, so such a mapping has nothing to report
-    found = [(m, a, d) for m, a, d in found if not _inside(meter.bound(a, d), dof_lo[d], dof_hi[d])]
+    # measured only where it may leave the range by more than it is allowed: the bounds hold
+    # every value measuring could find, so a mapping bounded inside has nothing to report
+    found = [(m, a, d) for m, a, d in found if not _within(meter, a, d, dof_lo[d], dof_hi[d])]
     reaches = meter.mappings([(a, d) for _, a, d in found]) if found else []
     for (m, a, d), reach in zip(found, reaches):
         if reach is None:
