@@ -39,6 +39,7 @@ _NAME = [op.name for op in OPS]
 _UNIT = {"noise", "rsin", "rcos", "smoothstep", "ease_in", "ease_out", "frac"}
 TIME = (0.0, float(PERIOD))  # the local times `measure` samples lie in this
 ROUNDING = 1e-15  # relative widening of a bound per rounded operation (a rounding is <= 2**-53)
+UNIT = (-1e-12, 1.0 + 1e-12)  # the [0, 1] of those ops, with room for their few roundings
 
 
 class Reach(Frozen):
@@ -165,7 +166,7 @@ class Meter:
             elif arg is None and (kind in ("unary", "table")):
                 r = None
             elif name in _UNIT:
-                r = (-ROUNDING, 1.0 + ROUNDING)
+                r = UNIT
             elif name in ("sin", "cos"):
                 r = (-1.0, 1.0)
             elif name == "trigger":  # the shape at u in [0, 1] (0 between events: its start)
