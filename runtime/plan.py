@@ -11,7 +11,7 @@ A actions, B behaviours, F filters, S scenes, E scene events.
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,6 @@ from .commands import BUILTIN_INPUTS, BUILTIN_RANGES  # noqa: F401 - the plan's 
 from .events import NAMES as EVENT_NAMES
 from .events import Kind, describe
 from .ops import OP_INDEX, OPS
-from .plan_check import build_plan, read_archive
 
 PLAN_FORMAT = 2  # 2: drives
 
@@ -48,8 +47,15 @@ def _i(*shape, fill=0):
     return field(default_factory=lambda: np.full(shape, fill, dtype=np.int32))
 
 
-@dataclass
+# A dataclass for `fields` (the file format is its fields), without the methods the decorator
+# writes as source and compiles at every start (~4 ms of a lint, for 64 fields): __init__ is
+# one loop over the fields (keywords only, as every caller passes them); equality by value
+# means little for a Plan (`==` of its arrays is ambiguous: numpy raises) and its fields'
+# repr is pages long. The docstring spares the decorator writing one from the signature.
+@dataclass(init=False, eq=False, repr=False)
 class Plan:
+    """A compiled program: its tables, by the names and indices of the module docstring."""
+
     robot: str = ""
     sources: list[str] = field(default_factory=list)
 
@@ -142,6 +148,22 @@ class Plan:
 
     op_names: list[str] = field(default_factory=lambda: [op.name for op in OPS])
 
+    def __init__(self, **values: object) -> None:
+        for f in _FIELDS:
+            if f.name in values:
+                value = values.pop(f.name)
+            elif f.default_factory is not MISSING:
+                value = f.default_factory()
+            else:
+                value = f.default
+            setattr(self, f.name, value)
+        if values:
+            raise TypeError(f"Plan has no field {sorted(values)[0]!r}")
+
+    def __repr__(self) -> str:
+        return (f"<Plan {self.robot!r}: {self.n_dofs} DOFs, {len(self.code)} instructions, {self.n_actions} actions,"
+                f" {self.n_behaviours} behaviours, {len(self.scene_names)} scenes>")
+
     # ------------------------------------------------------------ sizes & lookups
     @property
     def n_dofs(self) -> int:
@@ -196,6 +218,8 @@ class Plan:
     def load(path: str | Path) -> "Plan":
         """Read and check a plan file: PlanError for anything a valid plan cannot hold
         (runtime/plan_check.py), so a loaded plan is safe to run."""
+        from .plan_check import build_plan, read_archive  # here: a lint lowers to a Plan, and never reads one
+
         meta, arrays = read_archive(path)
         version = meta.pop("format", None)
         if version != PLAN_FORMAT:
@@ -316,3 +340,6 @@ class Plan:
     def describe_event(self, e: int) -> str:
         what = describe(self, int(self.ev_kind[e]), int(self.ev_target[e]), float(self.ev_a[e]))
         return f"at {self.ev_time[e]:g} s {what}"
+
+
+_FIELDS = fields(Plan)  # what Plan.__init__ sets, in order

@@ -5,7 +5,9 @@ LOW and HIGH inside the range say little: `(ARM, 0.1, 0.9, sin)` swings from
 drive.turn` reaches 2 at a full diagonal stick. The motor layer clamps such
 motion flat against the limit. So this rule measures what the lowered
 mapping actually reaches (`compiler/reach.py`, the runtime's own evaluator)
-and says by how much it leaves the range.
+and says by how much it leaves the range. A mapping whose bounds (interval
+arithmetic over its programs, `Meter.bound`) lie in the range cannot leave it
+and is not measured: most of a program's mappings.
 """
 from __future__ import annotations
 
@@ -20,6 +22,17 @@ TOLERANCE = 1e-6  # normalized units: rounding, not motion
 # as it goes, and expected. Beyond this share of the travel it is a flattened
 # scan or a saturated wheel, and worth a warning.
 INPUT_MARGIN = 0.1
+
+
+def _within(meter, a: int, d: int, lo: float, hi: float) -> bool:
+    """Whether mapping (a, d) is bounded within what the rule allows (below, as `leaves_range`
+    takes it: a reach read at some input values is allowed INPUT_MARGIN; half the tolerance
+    spare for the roundings between)."""
+    bound = meter.bound(a, d)
+    if bound is None:
+        return False
+    allowed = INPUT_MARGIN * (hi - lo) if meter.inputs_of(a, d) else TOLERANCE
+    return bound[0] >= lo - allowed + TOLERANCE / 2 and bound[1] <= hi + allowed - TOLERANCE / 2
 
 
 def _inputs(at: dict[str, float]) -> str:
@@ -48,8 +61,12 @@ def leaves_range(model, ctx):
             a, d = action_index.get(action.name.text), dof_index.get(m.dof.text)
             if a is not None and d is not None:
                 found.append((m, a, d))
-    reaches = lowered(model, ctx).meter.mappings([(a, d) for _, a, d in found]) if found else []
+    meter = lowered(model, ctx).meter
     dof_lo, dof_hi = plan.dof_lo.tolist(), plan.dof_hi.tolist()
+    # measured only where it may leave the range by more than it is allowed: the bounds hold
+    # every value measuring could find, so a mapping bounded inside has nothing to report
+    found = [(m, a, d) for m, a, d in found if not _within(meter, a, d, dof_lo[d], dof_hi[d])]
+    reaches = meter.mappings([(a, d) for _, a, d in found]) if found else []
     for (m, a, d), reach in zip(found, reaches):
         if reach is None:
             continue
