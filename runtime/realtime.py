@@ -60,20 +60,35 @@ def hurry(by: int = 5):
     """Run ahead of the machine's other normal-priority work for a while (a show robot restarting
     mid-show: its start-up is CPU-bound on cores the running robots keep busy): niceness lowered
     by `by` where permitted (CAP_SYS_NICE or an rlimit, as for the motor loop's SCHED_FIFO), else
-    nothing. Returns the undo, which puts the niceness back (always permitted); idempotent."""
+    nothing. On Linux a niceness is a thread's own, inherited by the threads it starts (DDS's):
+    the undo puts back every thread of this process still at the lowered niceness (always
+    permitted), so nothing runs hurried after it; a process forked meanwhile is its own.
+    Returns the undo; idempotent."""
     try:
         before = os.getpriority(os.PRIO_PROCESS, 0)
         os.setpriority(os.PRIO_PROCESS, 0, before - by)
     except (AttributeError, OSError):  # not permitted, or no such call (Windows)
         return lambda: None
+    hurried = os.getpriority(os.PRIO_PROCESS, 0)  # clamped at -20
     done = []
 
     def undo() -> None:
-        if not done:
-            done.append(True)
+        if done:
+            return
+        done.append(True)
+        for tid in _threads():
             try:
-                os.setpriority(os.PRIO_PROCESS, 0, before)
-            except OSError:
+                if os.getpriority(os.PRIO_PROCESS, tid) == hurried:
+                    os.setpriority(os.PRIO_PROCESS, tid, before)
+            except OSError:  # ended meanwhile
                 pass
 
     return undo
+
+
+def _threads() -> list[int]:
+    """This process's thread ids for setpriority (Linux); elsewhere 0: the call's own process."""
+    try:
+        return [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return [0]

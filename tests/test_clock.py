@@ -210,3 +210,35 @@ def test_hurry_lowers_the_niceness_where_permitted_and_its_undo_puts_it_back():
     assert b in (a, a - 3)  # lowered by 3 where permitted, else left alone
     if b == a:
         pytest.skip("lowering the niceness is not permitted here (no CAP_SYS_NICE, RLIMIT_NICE)")
+
+
+def test_hurrys_undo_puts_back_the_threads_started_meanwhile():
+    # a niceness is a thread's own on Linux and a new thread inherits its creator's: DDS's threads,
+    # started while a joining robot hurries, must not stay hurried after its first show frame
+    if not sys.platform.startswith("linux"):
+        pytest.skip("per-thread niceness is Linux's")
+    probe = textwrap.dedent(
+        """
+        import os, threading
+        from animotion.runtime.realtime import hurry
+        nice = lambda tid: os.getpriority(os.PRIO_PROCESS, tid)
+        base = nice(0)
+        undo = hurry(4)
+        tids, go = [], threading.Event()
+        t = threading.Thread(target=lambda: (tids.append(threading.get_native_id()), go.wait(10)))
+        t.start()
+        while not tids:
+            pass
+        during = nice(tids[0])
+        undo()
+        print(base, during, nice(tids[0]), nice(0))
+        go.set()
+        t.join()
+        """
+    )
+    base, during, after, main = map(int, subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                                                         check=True).stdout.split())
+    if during == base:
+        pytest.skip("lowering the niceness is not permitted here (no CAP_SYS_NICE, RLIMIT_NICE)")
+    assert during == base - 4  # inherited
+    assert after == base and main == base  # both put back

@@ -200,3 +200,52 @@ def test_a_lint_process_runs_the_cyclic_collector_less_often(tmp_path):
                           text=True, timeout=120, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith("GC 10000")
+
+
+@pytest.mark.parametrize("argv, env, hurried", [
+    (["run", "robot.plan", "--join", "r1@band"], "1", True),
+    (["run", "robot.plan", "--join=r1@band"], None, True),
+    (["run", "robot.plan", "--join", "r1@band"], "0", False),  # ANIMOTION_JOIN_HURRY=0 leaves it
+    (["run", "robot.plan", "--behaviour", "HAPPY"], None, False),  # not a show's robot
+])
+def test_a_joining_robot_hurries_from_the_clis_first_line(tmp_path, argv, env, hurried):
+    # a rejoin is CPU-bound: the hurry (realtime.hurry) starts before click, numpy or the runtime load, and
+    # the run command takes it over (its undo, at the first show frame); a run that does not join has none
+    code = textwrap.dedent(
+        """
+        import os, sys
+        nice = lambda: os.getpriority(os.PRIO_PROCESS, 0)
+        at_import = {}
+
+        class Watch:  # the niceness as each heavy module starts loading
+            def find_spec(self, name, path=None, target=None):
+                if name in ("click", "numpy") and name not in at_import:
+                    at_import[name] = nice()
+
+        sys.meta_path.insert(0, Watch())
+        base = nice()
+        sys.argv = ["animotion", *sys.argv[1:]]
+        import animotion.cli as cli
+        import numpy  # noqa: F401  (what the run command's imports come to next)
+        undo = cli.run_hurry(any(a.startswith("--join") for a in sys.argv))
+        during = nice()
+        if undo is not None:
+            undo()
+        print(base, at_import["click"], at_import["numpy"], during, nice(), undo is not None)
+        """
+    )
+    environ = {k: v for k, v in os.environ.items() if k != "ANIMOTION_JOIN_HURRY"}
+    if env is not None:
+        environ["ANIMOTION_JOIN_HURRY"] = env
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=60, env=environ,
+                          cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    base, at_click, at_numpy, during, after, has_undo = proc.stdout.split()
+    base, at_click, at_numpy, during, after = map(int, (base, at_click, at_numpy, during, after))
+    assert after == base  # put back by the undo (or never changed)
+    if not hurried:
+        assert (at_click, at_numpy, during, has_undo) == (base, base, base, "False")
+        return
+    if at_click == base:
+        pytest.skip("lowering the niceness is not permitted here (no CAP_SYS_NICE, RLIMIT_NICE)")
+    assert at_click == at_numpy == during == base - 5 and has_undo == "True"

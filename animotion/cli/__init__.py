@@ -5,11 +5,41 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
+import sys
 import time
 
 STARTED = time.monotonic()  # the interpreter is up (a show robot's join trace measures from here)
+HURRY_ENV = "ANIMOTION_JOIN_HURRY"  # "0": a joining robot starts at the niceness it was given
+
+_hurried = None  # the undo of a joining robot's hurry (realtime.hurry), until its `run` takes it
+
+
+def _hurry(joining: bool) -> None:
+    global _hurried
+    if joining and _hurried is None and os.environ.get(HURRY_ENV, "1") != "0":
+        from animotion.runtime.realtime import hurry  # os and gc: nothing of numpy's
+
+        _hurried = hurry()
+
+
+# `animotion run ROBOT --join SHOW` (re)joining mid-show hurries from here, before click, numpy and the
+# rest load (the CPU-bound part of a rejoin), up to its first show frame: `run_hurry` hands it over
+_hurry(sys.argv[1:2] == ["run"] and any(a == "--join" or a.startswith("--join=") for a in sys.argv[2:]))
 
 import click  # noqa: E402
+
+
+def run_hurry(joining: bool):
+    """For the `run` command: the undo of the start's hurry if this run joins a show (hurried now if
+    the process's arguments did not say so, e.g. `main(argv)`), else None (a hurry taken is undone)."""
+    global _hurried
+    _hurry(joining)
+    undo, _hurried = _hurried, None
+    if undo is not None and not joining:
+        undo()
+        return None
+    return undo
 
 # command name -> module (each module defines `command`, a click.Command)
 COMMANDS = {  # in the order a user meets them: try, write, check, look, drive, ship

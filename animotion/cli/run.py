@@ -9,10 +9,9 @@ a second. However the run ends, the wheels are brought to 0.
 """
 from __future__ import annotations
 
-import os
-
 import click
 
+from animotion.cli import run_hurry
 from animotion.cli.common import exit_with, load_program
 from animotion.cli.live import check_rate, live_loop, motor_options, resolve_rig, robot_view
 from animotion.cli.options import at_most_one_source, behaviour_option, filter_option, path_argument, rate_option, require_source, scene_option, seed_option
@@ -32,11 +31,9 @@ def command(path: str, behaviour: str | None, scene: str | None, driver: str | N
             rig_path: str | None, watchdog: float | None, log_path: str | None, rate: float,
             duration: float | None, seed: int, filter_name: str | None, join_show: str | None) -> None:
     """Run a behaviour or a scene live on a robot (the simulated one by default), from its idle behaviour."""
-    hurried = None
-    if join_show is not None and os.environ.get("ANIMOTION_JOIN_HURRY", "1") != "0":
-        from animotion.runtime.realtime import hurry
-
-        hurried = hurry()  # a (re)joining robot's start-up, up to its first show frame (show.join undoes it)
+    # a (re)joining robot's start-up runs hurried (from the CLI's first line) up to its first show frame,
+    # where show.join undoes it
+    hurried = run_hurry(join_show is not None)
     from animotion.runtime.engine import Runtime
     from animotion.runtime.motor.process import MotorProcess
     from animotion.runtime.realtime import freeze_heap, keep_heap
