@@ -23,7 +23,7 @@ import numpy as np
 
 from animotion.diagnostics import DriverError
 from animotion.runtime import commands as C
-from animotion.runtime.engine import Runtime
+from animotion.runtime.engine import Runtime, seen_from
 from animotion.runtime.motor.process import PREPARE
 from animotion.runtime.plan import Plan
 
@@ -38,8 +38,12 @@ SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling s
 FEED = PREPARE + 0.25
 PING_FAST, PING_SLOW = 0.05, 0.1  # seconds between clock pings until the window is half full / after
 PING_BURST = 3  # pings at once until the clock estimate is ready (3 samples): joining waits for it
+PING_RETRY = 0.02  # seconds between those bursts (a burst's pongs may find a reader not matched yet)
 LIVELINESS_RECHECK = 0.1  # seconds: the longest the conductor's liveliness goes unasked (its listener aside)
 JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame above it)
+# seconds behind the show's present (as the last clock sample puts it) a joiner's runtime is caught up to
+# while its clock sync is not ready yet (`_prepare_join`): no command can come for a time before that
+AHEAD_MARGIN = 0.1
 
 
 class ShowRobot:
@@ -63,6 +67,10 @@ class ShowRobot:
         self.ended = False
         self.following = False
         self.last_clock = -math.inf  # local time of the last clock sample
+        self._conductor_at = (0.0, -math.inf)  # (the conductor's clock in the last sample, local time it was taken)
+        # the runtime a join will take over, built (and caught up most of the way) while the clock sync
+        # gets ready: (session, runtime, the log entries applied to it: seq 0..n-1), or None
+        self._joining: tuple[int, Runtime, int] | None = None
         self.next_ping, self.ping_seq = -math.inf, 0
         bus = self.bus = dds.Bus(domain)
         # the clock writer's liveliness: asked of DDS when it changed (its listener says so) or every
@@ -121,6 +129,7 @@ class ShowRobot:
                 self.mark("conductor")
                 self.next_ping = -math.inf  # a burst of pings (below): a (re)joiner syncs in one frame, not three
             self.announced, self.ended, self.last_clock = int(s.commands), s.state == ENDED, now
+            self._conductor_at = (s.now, now)
         for c in dds.valid(self.log_r.take(256)):
             entry = self.logs.setdefault(c.session, {})
             if c.seq not in entry:
@@ -144,11 +153,19 @@ class ShowRobot:
                 self.mark("synced")
         for s in dds.valid(self.ros_r.take(16)):
             log.apply(self.runtime, [(self.runtime.time, s.data)], self.say)
-        if now >= self.next_ping:
+        if now >= self.next_ping and (self.sync.ready or self._can_sync()):
             for _ in range(1 if self.sync.ready else PING_BURST):
                 self._ping.write(self.ping_w, self.ping_seq, self.clock())
                 self.ping_seq += 1
-            self.next_ping = now + (PING_SLOW if len(self.sync.samples) >= self.sync.samples.maxlen // 2 else PING_FAST)
+            self.next_ping = now + (PING_RETRY if not self.sync.ready else
+                                    PING_SLOW if len(self.sync.samples) >= self.sync.samples.maxlen // 2 else PING_FAST)
+
+    def _can_sync(self) -> bool:
+        """Whether a ping can be answered yet: the ping writer matches a reader (the conductor's) and the
+        pong reader a writer. Pings are best effort: sent before, a burst is lost, and a joiner waited
+        for the next one (PING_FAST) -- discovery is still matching them as the first clock sample comes."""
+        return (self.ping_w.get_publication_matched_status().current_count > 0
+                and self.pong_r.get_subscription_matched_status().current_count > 0)
 
     def _pong(self, reader) -> None:
         t4 = self.clock()  # on arrival: the frame loop's polling must not count as delay
@@ -182,13 +199,56 @@ class ShowRobot:
             started = now - self.sync.to_local(self.epoch, now) >= -self.period  # until then, frames go on as they were
             if started and all(seq in entries for seq in range(self.announced)):
                 self.join(entries)
+        elif not self.following and alive:
+            self._prepare_join(now)
         if self.following:
             self.base = self.sync.to_local(self.epoch, now)
 
+    def _prepare_join(self, now: float) -> None:
+        """While the clock sync gets ready (a ping's round trip, discovery still matching), the join's
+        work that needs no sync: a fresh runtime, the log applied as it comes (in seq order), and, once
+        the log is whole, caught up to AHEAD_MARGIN s before the show time the last clock sample gives
+        (a bound from below: the sample's transit only makes it earlier). No command can act before
+        that: a live one acts `lead` s after its arrival at the conductor, the scene's are all in the
+        log. One step of it per call, so the frame loop keeps feeding the motor in between."""
+        entries = self.logs.get(self.session, {})
+        if self._joining is None or self._joining[0] != self.session:
+            self._joining = (self.session, self._fresh(), 0)
+            return
+        session, rt, n = self._joining
+        if n in entries:  # the entries since the last call
+            upto = n
+            while upto in entries:
+                upto += 1
+            log.apply(rt, [entries[k] for k in range(n, upto)], self.say)
+            self._joining = (session, rt, upto)
+            return
+        if n < self.announced:
+            return  # the log is not whole yet
+        conductor, local = self._conductor_at
+        frame = int(math.floor((conductor + (now - local) - self.epoch - AHEAD_MARGIN) * self.rate))
+        if frame > rt.frame + 1:
+            rt.catch_up(frame)
+            self.mark("ahead")
+
+    def _joined_runtime(self, entries: dict[int, tuple[float, str]]) -> Runtime:
+        """The runtime prepared for this session with the rest of the log applied; a fresh one with the
+        whole log where there is none, or where an entry it lacks acts before its time (a command
+        delayed longer than the margin and the lead: applied in order, as every robot does)."""
+        prepared, self._joining = self._joining, None
+        if prepared is not None and prepared[0] == self.session:
+            _, rt, n = prepared
+            rest = [entries[k] for k in sorted(entries) if k >= n]
+            if all(seen_from(t, rt.rate) >= rt.frame for t, _ in rest):  # no frame computed went without it
+                log.apply(rt, rest, self.say)
+                return rt
+        rt = self._fresh()
+        log.apply(rt, [entries[k] for k in sorted(entries)], self.say)
+        return rt
+
     def join(self, entries: dict[int, tuple[float, str]]) -> None:
         self.mark("log")  # every entry the clock announced is in
-        self.runtime = self._fresh()
-        log.apply(self.runtime, [entries[s] for s in sorted(entries)], self.say)
+        self.runtime = self._joined_runtime(entries)
         self.mark("applied")
         self.following = True
         now = self.clock()
