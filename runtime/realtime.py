@@ -56,6 +56,31 @@ def freeze_heap() -> None:
     gc.freeze()
 
 
+def defer_collection():
+    """Keep the cyclic garbage collector from running for a while (a show robot's start-up, up to
+    its first show frame: its imports alone make ~100 collections, ~5 % of their CPU, and a
+    collection in the catch-up delays the join). Returns the undo (`resume_collection`); idempotent."""
+    gc.disable()
+    done = []
+
+    def undo() -> None:
+        if not done:
+            done.append(True)
+            resume_collection()
+
+    return undo
+
+
+def resume_collection() -> None:
+    """After `defer_collection` (in its process, or in a process forked meanwhile, which inherits
+    it): what exists now is frozen without a collection (gc.freeze: later collections walk only
+    what is made from now on -- the frame loop's, the motor loop's -- not the imports' hundred
+    thousand objects), and the collector runs again. Where it was not deferred, nothing."""
+    if not gc.isenabled():
+        gc.freeze()
+        gc.enable()
+
+
 def hurry(by: int = 5):
     """Run ahead of the machine's other normal-priority work for a while (a show robot restarting
     mid-show: its start-up is CPU-bound on cores the running robots keep busy): niceness lowered

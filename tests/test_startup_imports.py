@@ -209,11 +209,11 @@ def test_a_lint_process_runs_the_cyclic_collector_less_often(tmp_path):
     (["run", "robot.plan", "--behaviour", "HAPPY"], None, False),  # not a show's robot
 ])
 def test_a_joining_robot_hurries_from_the_clis_first_line(tmp_path, argv, env, hurried):
-    # a rejoin is CPU-bound: the hurry (realtime.hurry) starts before click, numpy or the runtime load, and
+    # a rejoin is CPU-bound: the hurry (realtime.hurry, defer_collection) starts before click, numpy or the runtime load, and
     # the run command takes it over (its undo, at the first show frame); a run that does not join has none
     code = textwrap.dedent(
         """
-        import os, sys
+        import gc, os, sys
         nice = lambda: os.getpriority(os.PRIO_PROCESS, 0)
         at_import = {}
 
@@ -229,9 +229,11 @@ def test_a_joining_robot_hurries_from_the_clis_first_line(tmp_path, argv, env, h
         import numpy  # noqa: F401  (what the run command's imports come to next)
         undo = cli.run_hurry(any(a.startswith("--join") for a in sys.argv))
         during = nice()
+        collecting = gc.isenabled()
         if undo is not None:
             undo()
-        print(base, at_import["click"], at_import["numpy"], during, nice(), undo is not None)
+        print(base, at_import["click"], at_import["numpy"], during, nice(), undo is not None,
+              collecting, gc.isenabled(), gc.get_freeze_count() > 0)
         """
     )
     environ = {k: v for k, v in os.environ.items() if k != "ANIMOTION_JOIN_HURRY"}
@@ -240,12 +242,15 @@ def test_a_joining_robot_hurries_from_the_clis_first_line(tmp_path, argv, env, h
     proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=60, env=environ,
                           cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    base, at_click, at_numpy, during, after, has_undo = proc.stdout.split()
+    base, at_click, at_numpy, during, after, has_undo, collecting, collects, frozen = proc.stdout.split()
     base, at_click, at_numpy, during, after = map(int, (base, at_click, at_numpy, during, after))
-    assert after == base  # put back by the undo (or never changed)
+    assert after == base and collects == "True"  # put back by the undo (or never changed)
     if not hurried:
-        assert (at_click, at_numpy, during, has_undo) == (base, base, base, "False")
+        assert (at_click, at_numpy, during, has_undo, collecting) == (base, base, base, "False", "True")
         return
+    # no cyclic collection in the start-up; after it, the start's objects frozen (later collections
+    # walk only the frame loop's), without a collection then
+    assert collecting == "False" and frozen == "True"
     if at_click == base:
         pytest.skip("lowering the niceness is not permitted here (no CAP_SYS_NICE, RLIMIT_NICE)")
     assert at_click == at_numpy == during == base - 5 and has_undo == "True"

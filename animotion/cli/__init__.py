@@ -18,13 +18,21 @@ _hurried = None  # the undo of a joining robot's hurry (realtime.hurry), until i
 def _hurry(joining: bool) -> None:
     global _hurried
     if joining and _hurried is None and os.environ.get(HURRY_ENV, "1") != "0":
-        from animotion.runtime.realtime import hurry  # os and gc: nothing of numpy's
+        from animotion.runtime.realtime import defer_collection, hurry  # os and gc: nothing of numpy's
 
-        _hurried = hurry()
+        nice, collect = hurry(), defer_collection()
+
+        def undo() -> None:
+            nice()
+            collect()
+
+        _hurried = undo
 
 
 # `animotion run ROBOT --join SHOW` (re)joining mid-show hurries from here, before click, numpy and the
-# rest load (the CPU-bound part of a rejoin), up to its first show frame: `run_hurry` hands it over
+# rest load (the CPU-bound part of a rejoin), up to its first show frame: at a lower niceness where
+# permitted, without the cyclic garbage collector's runs (realtime.defer_collection); `run_hurry`
+# hands it over
 _hurry(sys.argv[1:2] == ["run"] and any(a == "--join" or a.startswith("--join=") for a in sys.argv[2:]))
 
 import click  # noqa: E402

@@ -44,6 +44,7 @@ JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame 
 # seconds behind the show's present (as the last clock sample puts it) a joiner's runtime is caught up to
 # while its clock sync is not ready yet (`_prepare_join`): no command can come for a time before that
 AHEAD_MARGIN = 0.1
+AHEAD_STEP = 0.25  # seconds it falls behind before it is caught up again (the join steps the rest)
 
 
 class ShowRobot:
@@ -194,13 +195,14 @@ class ShowRobot:
             self.following = False
             self.idle()
             self.say(f"show {self.show}: {'ended' if self.ended else 'lost the conductor'}; idle")
-        elif not self.following and alive and self.sync.ready:
+        elif not self.following and alive:
             entries = self.logs.get(self.session, {})
-            started = now - self.sync.to_local(self.epoch, now) >= -self.period  # until then, frames go on as they were
+            # until the show starts, frames go on as they were
+            started = self.sync.ready and now - self.sync.to_local(self.epoch, now) >= -self.period
             if started and all(seq in entries for seq in range(self.announced)):
                 self.join(entries)
-        elif not self.following and alive:
-            self._prepare_join(now)
+            else:
+                self._prepare_join(now)
         if self.following:
             self.base = self.sync.to_local(self.epoch, now)
 
@@ -227,7 +229,7 @@ class ShowRobot:
             return  # the log is not whole yet
         conductor, local = self._conductor_at
         frame = int(math.floor((conductor + (now - local) - self.epoch - AHEAD_MARGIN) * self.rate))
-        if frame > rt.frame + 1:
+        if frame - rt.frame >= max(2.0, AHEAD_STEP * self.rate):  # not at every frame: it would step a second runtime
             rt.catch_up(frame)
             self.mark("ahead")
 

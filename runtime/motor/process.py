@@ -40,7 +40,7 @@ import numpy as np
 
 from animotion.diagnostics import DriverError
 
-from ..realtime import keep_heap
+from ..realtime import keep_heap, resume_collection
 from .clock import FixedRateClock, use_realtime
 from .drivers.base import WHEEL_STATES, WHEELS_NONE
 from .events import EventReader, EventWriter
@@ -135,6 +135,7 @@ def _motor_main(rig: Rig, rate: float, slot_raw, stats_raw, cmd_conn, evt_conn, 
                 driver_kw: dict, health_raw=None, grid_raw=None, send_log: str | None = None,
                 parent_fds: tuple = (), prepare: bool = True) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it asks us to stop
+    resume_collection()  # forked from a start that deferred it: collected again, its parent's objects aside
     for fd in parent_fds:  # forked: the parent's pipe ends came along; held here, its death would go unseen
         os.close(fd)
     from .drivers import make_driver
