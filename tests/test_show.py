@@ -439,3 +439,46 @@ def test_ctrl_c_on_a_conductor_answering_pings_never_crashes_it(plans, tmp_path)
     finally:
         stop([robot])
     assert codes == [130] * 8, codes
+
+
+def _niceness(pid: int) -> dict[int, int]:
+    """Each thread's niceness (Linux: /proc/PID/task/TID/stat, field 19)."""
+    out = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                out[int(tid)] = int(f.read().rsplit(")", 1)[1].split()[16])
+        except (OSError, IndexError):  # ended meanwhile
+            pass
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread niceness in /proc is Linux's")
+def test_after_its_first_show_frame_a_joined_robot_runs_at_its_own_niceness(plans, tmp_path):
+    """A joiner hurries (a lower niceness where permitted) from its CLI's first line to its first
+    show frame; the DDS threads it started meanwhile inherited it. After that frame every thread of
+    the robot is back where it started (its motor process runs SCHED_FIFO where permitted)."""
+    pet_path, band_path = plans
+    env = loopback_env(DOMAIN + 4, tmp_path)
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    robot = animotion(["run", str(pet_path), "--join", "r0@nice", "--duration", "300"], env, tmp_path / "r0.log")
+    conductor = animotion(["show", str(band_path), "--scene", "band", "--name", "nice", "--duration", "300"], env,
+                          tmp_path / "conductor.log")
+    try:
+        hurried = []
+
+        def followed() -> bool:
+            if robot.poll() is None:
+                hurried.append(min(_niceness(robot.pid).values(), default=base))
+            return following_since(tmp_path / "r0.csv", 0.0)
+
+        wait_for(followed, STARTUP, "the robot to follow", step=0.02)
+        time.sleep(0.5)  # it has sent show frames since
+        after = _niceness(robot.pid)
+    finally:
+        stop([conductor, robot])
+    assert len(after) > 3  # the main thread and DDS's
+    assert set(after.values()) == {base}, after
+    if min(hurried) == base:
+        pytest.skip("lowering the niceness is not permitted here (no CAP_SYS_NICE, RLIMIT_NICE)")
+    assert min(hurried) == base - 5  # it did hurry before

@@ -212,11 +212,11 @@ class ShowRobot:
         the log is whole, caught up to AHEAD_MARGIN s before the show time the last clock sample gives
         (a bound from below: the sample's transit only makes it earlier). No command can act before
         that: a live one acts `lead` s after its arrival at the conductor, the scene's are all in the
-        log. One step of it per call, so the frame loop keeps feeding the motor in between."""
+        log. The runtime and the entries in one call, the catching up in the next: the frame loop feeds
+        the motor in between."""
         entries = self.logs.get(self.session, {})
         if self._joining is None or self._joining[0] != self.session:
             self._joining = (self.session, self._fresh(), 0)
-            return
         session, rt, n = self._joining
         if n in entries:  # the entries since the last call
             upto = n
@@ -273,9 +273,13 @@ class ShowRobot:
 
     # ------------------------------------------------------------ the loop
     def warm_up(self, busy: Callable[[], bool], step: float = 0.01) -> None:
-        """Keep discovering, pinging and reading the log while `busy()` (the motor process starting)."""
+        """Keep discovering, pinging and reading the log while `busy()` (the motor process starting),
+        and prepare a join (`_prepare_join`; it joins in `run`, with the motor up)."""
         while busy():
-            self.poll(self.clock())
+            now = self.clock()
+            self.poll(now)
+            if not self.following and self.conductor_alive(now):
+                self._prepare_join(now)
             time.sleep(step)
 
     def _sleep_until(self, target: float, spin: bool = True) -> None:
