@@ -87,3 +87,17 @@ def test_a_new_conductor_session_is_prepared_afresh(show):
     r.session = 8
     prepared(r, entries, 0.5, 3)
     assert r._joining[0] == 8 and r._joining[1] is not old and r._joining[2] == 3
+
+
+def test_a_runtime_built_while_no_conductor_is_seen_is_taken_for_the_join(show):
+    plan, entries = show
+    r = robot(plan, 100.0)
+    r.following, r.session = False, None
+    r.conductor_alive = lambda now: False  # discovery still going on: the frame loop's update builds one
+    r.update(0.0)
+    ahead = r._joining[1]
+    assert r._joining[0] is None and ahead.frame == 0
+    r.session = 7
+    prepared(r, entries, 8.0, len(entries))
+    assert r._joining[0] == 7 and r._joining[1] is ahead and r._joining[2] == len(entries)
+    assert r._joined_runtime(dict(entries)) is ahead

@@ -69,9 +69,10 @@ class ShowRobot:
         self.following = False
         self.last_clock = -math.inf  # local time of the last clock sample
         self._conductor_at = (0.0, -math.inf)  # (the conductor's clock in the last sample, local time it was taken)
-        # the runtime a join will take over, built (and caught up most of the way) while the clock sync
-        # gets ready: (session, runtime, the log entries applied to it: seq 0..n-1), or None
-        self._joining: tuple[int, Runtime, int] | None = None
+        # the runtime a join will take over, built while discovery goes on and prepared (caught up most
+        # of the way) while the clock sync gets ready: (session -- None: not taken for one yet --,
+        # runtime, the log entries applied to it: seq 0..n-1), or None
+        self._joining: tuple[int | None, Runtime, int] | None = None
         self.next_ping, self.ping_seq = -math.inf, 0
         bus = self.bus = dds.Bus(domain)
         # the clock writer's liveliness: asked of DDS when it changed (its listener says so) or every
@@ -203,6 +204,8 @@ class ShowRobot:
                 self.join(entries)
             else:
                 self._prepare_join(now)
+        elif not self.following and self._joining is None:  # no conductor yet: a fresh runtime, while discovery goes on
+            self._joining = (None, self._fresh(), 0)
         if self.following:
             self.base = self.sync.to_local(self.epoch, now)
 
@@ -215,15 +218,13 @@ class ShowRobot:
         log. The runtime and the entries in one call, the catching up in the next: the frame loop feeds
         the motor in between."""
         entries = self.logs.get(self.session, {})
-        if self._joining is None or self._joining[0] != self.session:
-            self._joining = (self.session, self._fresh(), 0)
-        session, rt, n = self._joining
+        rt, n = self._prepared()
         if n in entries:  # the entries since the last call
             upto = n
             while upto in entries:
                 upto += 1
             log.apply(rt, [entries[k] for k in range(n, upto)], self.say)
-            self._joining = (session, rt, upto)
+            self._joining = (self.session, rt, upto)
             return
         if n < self.announced:
             return  # the log is not whole yet
@@ -233,17 +234,25 @@ class ShowRobot:
             rt.catch_up(frame)
             self.mark("ahead")
 
+    def _prepared(self) -> tuple[Runtime, int]:
+        """The runtime prepared for this session's join and how many log entries it has (seq 0..n-1):
+        one built ahead for no session yet is taken, one for another session replaced."""
+        j = self._joining
+        if j is None or j[0] not in (None, self.session):
+            j = (self.session, self._fresh(), 0)
+        self._joining = (self.session, j[1], j[2])
+        return j[1], j[2]
+
     def _joined_runtime(self, entries: dict[int, tuple[float, str]]) -> Runtime:
         """The runtime prepared for this session with the rest of the log applied; a fresh one with the
-        whole log where there is none, or where an entry it lacks acts before its time (a command
-        delayed longer than the margin and the lead: applied in order, as every robot does)."""
-        prepared, self._joining = self._joining, None
-        if prepared is not None and prepared[0] == self.session:
-            _, rt, n = prepared
-            rest = [entries[k] for k in sorted(entries) if k >= n]
-            if all(seen_from(t, rt.rate) >= rt.frame for t, _ in rest):  # no frame computed went without it
-                log.apply(rt, rest, self.say)
-                return rt
+        whole log where an entry it lacks acts before its time (a command delayed longer than the
+        margin and the lead: applied in order, as every robot does)."""
+        rt, n = self._prepared()
+        self._joining = None
+        rest = [entries[k] for k in sorted(entries) if k >= n]
+        if all(seen_from(t, rt.rate) >= rt.frame for t, _ in rest):  # no frame computed went without it
+            log.apply(rt, rest, self.say)
+            return rt
         rt = self._fresh()
         log.apply(rt, [entries[k] for k in sorted(entries)], self.say)
         return rt
