@@ -284,12 +284,16 @@ class ShowRobot:
     def warm_up(self, busy: Callable[[], bool], step: float = 0.01) -> None:
         """Keep discovering, pinging and reading the log while `busy()` (the motor process starting),
         and prepare a join (`_prepare_join`; it joins in `run`, with the motor up)."""
-        while busy():
-            now = self.clock()
-            self.poll(now)
-            if not self.following and self.conductor_alive(now):
-                self._prepare_join(now)
-            time.sleep(step)
+        switch, _ = sys.getswitchinterval(), sys.setswitchinterval(0.0005)  # as in `run`: pongs stamped on arrival
+        try:
+            while busy():
+                now = self.clock()
+                self.poll(now)
+                if not self.following and self.conductor_alive(now):
+                    self._prepare_join(now)
+                time.sleep(step)
+        finally:
+            sys.setswitchinterval(switch)
 
     def _sleep_until(self, target: float, spin: bool = True) -> None:
         while (rem := target - self.clock()) > 0:
