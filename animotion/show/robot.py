@@ -38,7 +38,7 @@ SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling s
 FEED = PREPARE + 0.25
 PING_FAST, PING_SLOW = 0.05, 0.1  # seconds between clock pings until the window is half full / after
 PING_BURST = 3  # pings at once until the clock estimate is ready (3 samples): joining waits for it
-PING_RETRY = 0.02  # seconds between those bursts (a burst's pongs may find a reader not matched yet)
+PING_RETRY = 0.02  # seconds between those bursts (one may reach a conductor that has not matched its writer yet)
 LIVELINESS_RECHECK = 0.1  # seconds: the longest the conductor's liveliness goes unasked (its listener aside)
 JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame above it)
 # seconds behind the show's present (as the last clock sample puts it) a joiner's runtime is caught up to
@@ -163,11 +163,11 @@ class ShowRobot:
                                     PING_SLOW if len(self.sync.samples) >= self.sync.samples.maxlen // 2 else PING_FAST)
 
     def _can_sync(self) -> bool:
-        """Whether a ping can be answered yet: the ping writer matches a reader (the conductor's) and the
-        pong reader a writer. Pings are best effort: sent before, a burst is lost, and a joiner waited
-        for the next one (PING_FAST) -- discovery is still matching them as the first clock sample comes."""
-        return (self.ping_w.get_publication_matched_status().current_count > 0
-                and self.pong_r.get_subscription_matched_status().current_count > 0)
+        """Whether a ping can reach a conductor yet: the ping writer matches a reader. Pings are best
+        effort: a burst sent before is lost, and then a joiner waited for the next one (PING_FAST);
+        discovery is still matching them as the first clock sample comes. (Not the pong reader's
+        match as well: it may come later than the conductor's answer needs it, by a burst's wait.)"""
+        return self.ping_w.get_publication_matched_status().current_count > 0
 
     def _pong(self, reader) -> None:
         t4 = self.clock()  # on arrival: the frame loop's polling must not count as delay
