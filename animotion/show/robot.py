@@ -215,8 +215,8 @@ class ShowRobot:
         the log is whole, caught up to AHEAD_MARGIN s before the show time the last clock sample gives
         (a bound from below: the sample's transit only makes it earlier). No command can act before
         that: a live one acts `lead` s after its arrival at the conductor, the scene's are all in the
-        log. The runtime and the entries in one call, the catching up in the next: the frame loop feeds
-        the motor in between."""
+        log. All of it in one call where it can (the pongs of the burst sent as the conductor was seen
+        are on their way meanwhile); no more work in one frame than a join does at once."""
         entries = self.logs.get(self.session, {})
         rt, n = self._prepared()
         if n in entries:  # the entries since the last call
@@ -224,8 +224,7 @@ class ShowRobot:
             while upto in entries:
                 upto += 1
             log.apply(rt, [entries[k] for k in range(n, upto)], self.say)
-            self._joining = (self.session, rt, upto)
-            return
+            self._joining, n = (self.session, rt, upto), upto
         if n < self.announced:
             return  # the log is not whole yet
         conductor, local = self._conductor_at
