@@ -101,3 +101,22 @@ def test_a_runtime_built_while_no_conductor_is_seen_is_taken_for_the_join(show):
     prepared(r, entries, 8.0, len(entries))
     assert r._joining[0] == 7 and r._joining[1] is ahead and r._joining[2] == len(entries)
     assert r._joined_runtime(dict(entries)) is ahead
+
+
+def test_an_entry_arriving_for_a_time_the_preparation_passed_starts_it_afresh(show):
+    # the log's entries come in seq order; one delayed past the margin and the lead while the sync is
+    # not ready must not go into a runtime already stepped past its time (it would act late there only)
+    plan, entries = show
+    r = robot(plan, 100.0)
+    prepared(r, entries, 8.0, len(entries) - 1)
+    _, stepped, _ = r._joining
+    late = dict(entries)
+    late[len(entries) - 1] = (stepped.time - 0.5, json.dumps({"look": [0.9, 0.1]}))
+    r.logs = {r.session: late}
+    r.announced = len(late)
+    r._prepare_join(50.01)
+    assert r._joining[1] is not stepped and r._joining[2] == len(late)
+    joined = r._joined_runtime(late)
+    fresh = r._fresh()
+    log.apply(fresh, [late[k] for k in sorted(late)], print)
+    np.testing.assert_array_equal(frames(joined, 820), frames(fresh, 820))

@@ -47,6 +47,12 @@ AHEAD_MARGIN = 0.1
 AHEAD_STEP = 0.25  # seconds it falls behind before it is caught up again (the join steps the rest)
 
 
+def _in_time(rt: Runtime, entries: list[tuple[float, str]]) -> bool:
+    """Whether log entries (show time, JSON) all act at or after `rt`'s next frame: no frame it
+    computed went without them (a prepared join's runtime takes them as a fresh one would)."""
+    return all(seen_from(t, rt.rate) >= rt.frame for t, _ in entries)
+
+
 class ShowRobot:
     def __init__(self, plan: Plan, name: str, show: str, *, rate: float = 30.0, seed: int = 0,
                  filter: str | None = None, clock: Callable[[], float] = time.monotonic, domain: int | None = None,
@@ -223,6 +229,8 @@ class ShowRobot:
             upto = n
             while upto in entries:
                 upto += 1
+            if not _in_time(rt, [entries[k] for k in range(n, upto)]):  # delayed beyond margin and lead
+                rt, n = self._fresh(), 0
             log.apply(rt, [entries[k] for k in range(n, upto)], self.say)
             self._joining, n = (self.session, rt, upto), upto
         if n < self.announced:
@@ -249,7 +257,7 @@ class ShowRobot:
         rt, n = self._prepared()
         self._joining = None
         rest = [entries[k] for k in sorted(entries) if k >= n]
-        if all(seen_from(t, rt.rate) >= rt.frame for t, _ in rest):  # no frame computed went without it
+        if _in_time(rt, rest):
             log.apply(rt, rest, self.say)
             return rt
         rt = self._fresh()
