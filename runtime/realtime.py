@@ -83,9 +83,17 @@ class LiveHeap:
         self._was_enabled = self._started = False
         self._young = self._full = 0.0
 
-    def start(self) -> "LiveHeap":
+    @property
+    def started(self) -> bool:
+        return self._started
+
+    def start(self, collect: bool = True) -> "LiveHeap":
+        """`collect=False`: freeze without collecting first (after `defer_collection`, a
+        start-up's hundred thousand objects, most of them kept: a full collection is ~70 ms)."""
         self._was_enabled = gc.isenabled()
-        freeze_heap()
+        if collect:
+            gc.collect()
+        gc.freeze()
         gc.disable()
         self._young = self._full = self.clock()
         self._started = True
@@ -121,24 +129,64 @@ class LiveHeap:
         self.stop()
 
 
-def hurry(by: int = 5):
-    """Run ahead of the machine's other normal-priority work for a while (a show robot restarting
-    mid-show: its start-up is CPU-bound on cores the running robots keep busy): niceness lowered
-    by `by` where permitted (CAP_SYS_NICE or an rlimit, as for the motor loop's SCHED_FIFO), else
-    nothing. Returns the undo, which puts the niceness back (always permitted); idempotent."""
-    try:
-        before = os.getpriority(os.PRIO_PROCESS, 0)
-        os.setpriority(os.PRIO_PROCESS, 0, before - by)
-    except (AttributeError, OSError):  # not permitted, or no such call (Windows)
-        return lambda: None
+def defer_collection():
+    """Keep the cyclic garbage collector from running for a while (a show robot's start-up, up to
+    its first show frame: its imports alone make ~100 collections, ~5 % of their CPU, and a
+    collection in the catch-up delays the join). Returns the undo (`resume_collection`); idempotent."""
+    gc.disable()
     done = []
 
     def undo() -> None:
         if not done:
             done.append(True)
+            resume_collection()
+
+    return undo
+
+
+def resume_collection() -> None:
+    """After `defer_collection` (in its process, or in a process forked meanwhile, which inherits
+    it): what exists now is frozen without a collection (gc.freeze: later collections walk only
+    what is made from now on -- the frame loop's, the motor loop's -- not the imports' hundred
+    thousand objects), and the collector runs again. Where it was not deferred, nothing."""
+    if not gc.isenabled():
+        gc.freeze()
+        gc.enable()
+
+
+def hurry(by: int = 5):
+    """Run ahead of the machine's other normal-priority work for a while (a show robot restarting
+    mid-show: its start-up is CPU-bound on cores the running robots keep busy): niceness lowered
+    by `by` where permitted (CAP_SYS_NICE or an rlimit, as for the motor loop's SCHED_FIFO), else
+    nothing. On Linux a niceness is a thread's own, inherited by the threads it starts (DDS's):
+    the undo puts back every thread of this process still at the lowered niceness (always
+    permitted), so nothing runs hurried after it; a process forked meanwhile is its own.
+    Returns the undo; idempotent."""
+    try:
+        before = os.getpriority(os.PRIO_PROCESS, 0)
+        os.setpriority(os.PRIO_PROCESS, 0, before - by)
+    except (AttributeError, OSError):  # not permitted, or no such call (Windows)
+        return lambda: None
+    hurried = os.getpriority(os.PRIO_PROCESS, 0)  # clamped at -20
+    done = []
+
+    def undo() -> None:
+        if done:
+            return
+        done.append(True)
+        for tid in _threads():
             try:
-                os.setpriority(os.PRIO_PROCESS, 0, before)
-            except OSError:
+                if os.getpriority(os.PRIO_PROCESS, tid) == hurried:
+                    os.setpriority(os.PRIO_PROCESS, tid, before)
+            except OSError:  # ended meanwhile
                 pass
 
     return undo
+
+
+def _threads() -> list[int]:
+    """This process's thread ids for setpriority (Linux); elsewhere 0: the call's own process."""
+    try:
+        return [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return [0]

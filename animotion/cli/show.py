@@ -163,4 +163,6 @@ def join(plan, target: str, rig, *, rate: float, seed: int, filter_name: str | N
     where = f" on {rig.port}" if rig.port else ""
     click.echo(f"robot {robot} joining show {show} on {rig.driver}{where} at {rate:g} Hz"
                + (f" for {duration:g} s" if duration is not None else "") + "  (Ctrl-C stops)")
-    return follower.run(motor, duration, following=hurried)
+    from animotion.runtime.realtime import LiveHeap
+
+    return follower.run(motor, duration, following=hurried, heap=LiveHeap(1.0 / rate))

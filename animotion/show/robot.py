@@ -23,7 +23,7 @@ import numpy as np
 
 from animotion.diagnostics import DriverError
 from animotion.runtime import commands as C
-from animotion.runtime.engine import Runtime
+from animotion.runtime.engine import Runtime, seen_from
 from animotion.runtime.motor.process import PREPARE
 from animotion.runtime.plan import Plan
 
@@ -38,8 +38,19 @@ SPIN = 0.0003  # seconds before a deadline at which sleeping stops and polling s
 FEED = PREPARE + 0.25
 PING_FAST, PING_SLOW = 0.05, 0.1  # seconds between clock pings until the window is half full / after
 PING_BURST = 3  # pings at once until the clock estimate is ready (3 samples): joining waits for it
+PING_RETRY = 0.02  # seconds between those bursts (one may reach a conductor that has not matched its writer yet)
 LIVELINESS_RECHECK = 0.1  # seconds: the longest the conductor's liveliness goes unasked (its listener aside)
 JOINT_STATE_RATE = 50.0  # most JointState samples per second (every n-th frame above it)
+# seconds behind the show's present (as the last clock sample puts it) a joiner's runtime is caught up to
+# while its clock sync is not ready yet (`_prepare_join`): no command can come for a time before that
+AHEAD_MARGIN = 0.1
+AHEAD_STEP = 0.25  # seconds it falls behind before it is caught up again (the join steps the rest)
+
+
+def _in_time(rt: Runtime, entries: list[tuple[float, str]]) -> bool:
+    """Whether log entries (show time, JSON) all act at or after `rt`'s next frame: no frame it
+    computed went without them (a prepared join's runtime takes them as a fresh one would)."""
+    return all(seen_from(t, rt.rate) >= rt.frame for t, _ in entries)
 
 
 class ShowRobot:
@@ -63,6 +74,11 @@ class ShowRobot:
         self.ended = False
         self.following = False
         self.last_clock = -math.inf  # local time of the last clock sample
+        self._conductor_at = (0.0, -math.inf)  # (the conductor's clock in the last sample, local time it was taken)
+        # the runtime a join will take over, built while discovery goes on and prepared (caught up most
+        # of the way) while the clock sync gets ready: (session -- None: not taken for one yet --,
+        # runtime, the log entries applied to it: seq 0..n-1), or None
+        self._joining: tuple[int | None, Runtime, int] | None = None
         self.next_ping, self.ping_seq = -math.inf, 0
         bus = self.bus = dds.Bus(domain)
         # the clock writer's liveliness: asked of DDS when it changed (its listener says so) or every
@@ -121,6 +137,7 @@ class ShowRobot:
                 self.mark("conductor")
                 self.next_ping = -math.inf  # a burst of pings (below): a (re)joiner syncs in one frame, not three
             self.announced, self.ended, self.last_clock = int(s.commands), s.state == ENDED, now
+            self._conductor_at = (s.now, now)
         for c in dds.valid(self.log_r.take(256)):
             entry = self.logs.setdefault(c.session, {})
             if c.seq not in entry:
@@ -144,11 +161,19 @@ class ShowRobot:
                 self.mark("synced")
         for s in dds.valid(self.ros_r.take(16)):
             log.apply(self.runtime, [(self.runtime.time, s.data)], self.say)
-        if now >= self.next_ping:
+        if now >= self.next_ping and (self.sync.ready or self._can_sync()):
             for _ in range(1 if self.sync.ready else PING_BURST):
                 self._ping.write(self.ping_w, self.ping_seq, self.clock())
                 self.ping_seq += 1
-            self.next_ping = now + (PING_SLOW if len(self.sync.samples) >= self.sync.samples.maxlen // 2 else PING_FAST)
+            self.next_ping = now + (PING_RETRY if not self.sync.ready else
+                                    PING_SLOW if len(self.sync.samples) >= self.sync.samples.maxlen // 2 else PING_FAST)
+
+    def _can_sync(self) -> bool:
+        """Whether a ping can reach a conductor yet: the ping writer matches a reader. Pings are best
+        effort: a burst sent before is lost, and then a joiner waited for the next one (PING_FAST);
+        discovery is still matching them as the first clock sample comes. (Not the pong reader's
+        match as well: it may come later than the conductor's answer needs it, by a burst's wait.)"""
+        return self.ping_w.get_publication_matched_status().current_count > 0
 
     def _pong(self, reader) -> None:
         t4 = self.clock()  # on arrival: the frame loop's polling must not count as delay
@@ -177,18 +202,71 @@ class ShowRobot:
             self.following = False
             self.idle()
             self.say(f"show {self.show}: {'ended' if self.ended else 'lost the conductor'}; idle")
-        elif not self.following and alive and self.sync.ready:
+        elif not self.following and alive:
             entries = self.logs.get(self.session, {})
-            started = now - self.sync.to_local(self.epoch, now) >= -self.period  # until then, frames go on as they were
+            # until the show starts, frames go on as they were
+            started = self.sync.ready and now - self.sync.to_local(self.epoch, now) >= -self.period
             if started and all(seq in entries for seq in range(self.announced)):
                 self.join(entries)
+            else:
+                self._prepare_join(now)
+        elif not self.following and self._joining is None:  # no conductor yet: a fresh runtime, while discovery goes on
+            self._joining = (None, self._fresh(), 0)
         if self.following:
             self.base = self.sync.to_local(self.epoch, now)
 
+    def _prepare_join(self, now: float) -> None:
+        """While the clock sync gets ready (a ping's round trip, discovery still matching), the join's
+        work that needs no sync: a fresh runtime, the log applied as it comes (in seq order), and, once
+        the log is whole, caught up to AHEAD_MARGIN s before the show time the last clock sample gives
+        (a bound from below: the sample's transit only makes it earlier). No command can act before
+        that: a live one acts `lead` s after its arrival at the conductor, the scene's are all in the
+        log. All of it in one call where it can (the pongs of the burst sent as the conductor was seen
+        are on their way meanwhile); no more work in one frame than a join does at once."""
+        entries = self.logs.get(self.session, {})
+        rt, n = self._prepared()
+        if n in entries:  # the entries since the last call
+            upto = n
+            while upto in entries:
+                upto += 1
+            if not _in_time(rt, [entries[k] for k in range(n, upto)]):  # delayed beyond margin and lead
+                rt, n = self._fresh(), 0
+            log.apply(rt, [entries[k] for k in range(n, upto)], self.say)
+            self._joining, n = (self.session, rt, upto), upto
+        if n < self.announced:
+            return  # the log is not whole yet
+        conductor, local = self._conductor_at
+        frame = int(math.floor((conductor + (now - local) - self.epoch - AHEAD_MARGIN) * self.rate))
+        if frame - rt.frame >= max(2.0, AHEAD_STEP * self.rate):  # not at every frame: it would step a second runtime
+            rt.catch_up(frame)
+            self.mark("ahead")
+
+    def _prepared(self) -> tuple[Runtime, int]:
+        """The runtime prepared for this session's join and how many log entries it has (seq 0..n-1):
+        one built ahead for no session yet is taken, one for another session replaced."""
+        j = self._joining
+        if j is None or j[0] not in (None, self.session):
+            j = (self.session, self._fresh(), 0)
+        self._joining = (self.session, j[1], j[2])
+        return j[1], j[2]
+
+    def _joined_runtime(self, entries: dict[int, tuple[float, str]]) -> Runtime:
+        """The runtime prepared for this session with the rest of the log applied; a fresh one with the
+        whole log where an entry it lacks acts before its time (a command delayed longer than the
+        margin and the lead: applied in order, as every robot does)."""
+        rt, n = self._prepared()
+        self._joining = None
+        rest = [entries[k] for k in sorted(entries) if k >= n]
+        if _in_time(rt, rest):
+            log.apply(rt, rest, self.say)
+            return rt
+        rt = self._fresh()
+        log.apply(rt, [entries[k] for k in sorted(entries)], self.say)
+        return rt
+
     def join(self, entries: dict[int, tuple[float, str]]) -> None:
         self.mark("log")  # every entry the clock announced is in
-        self.runtime = self._fresh()
-        log.apply(self.runtime, [entries[s] for s in sorted(entries)], self.say)
+        self.runtime = self._joined_runtime(entries)
         self.mark("applied")
         self.following = True
         now = self.clock()
@@ -211,10 +289,18 @@ class ShowRobot:
 
     # ------------------------------------------------------------ the loop
     def warm_up(self, busy: Callable[[], bool], step: float = 0.01) -> None:
-        """Keep discovering, pinging and reading the log while `busy()` (the motor process starting)."""
-        while busy():
-            self.poll(self.clock())
-            time.sleep(step)
+        """Keep discovering, pinging and reading the log while `busy()` (the motor process starting),
+        and prepare a join (`_prepare_join`; it joins in `run`, with the motor up)."""
+        switch, _ = sys.getswitchinterval(), sys.setswitchinterval(0.0005)  # as in `run`: pongs stamped on arrival
+        try:
+            while busy():
+                now = self.clock()
+                self.poll(now)
+                if not self.following and self.conductor_alive(now):
+                    self._prepare_join(now)
+                time.sleep(step)
+        finally:
+            sys.setswitchinterval(switch)
 
     def _sleep_until(self, target: float, spin: bool = True) -> None:
         while (rem := target - self.clock()) > 0:
@@ -225,11 +311,13 @@ class ShowRobot:
             time.sleep(rem - SPIN if rem > SPIN else 0)
 
     def run(self, motor, duration: float | None = None, until: Callable[[], bool] | None = None,
-            following: Callable[[], None] | None = None) -> bool:
+            following: Callable[[], None] | None = None, heap=None) -> bool:
         """Feed the (started) motor process, following the show, until `duration` seconds
         have passed, `until()` is true, or Ctrl-C (returns True). However it ends, the
         motor process is stopped (wheels to 0). `following()` is called once, when the first
-        show frame has been handed over (or the loop ends)."""
+        show frame has been handed over (or the loop ends). `heap` (a `realtime.LiveHeap`):
+        started after that (or at the first frame sent, without `following`), its
+        collections run at the end of a frame's work, and it is stopped on the way out."""
         self.motor = motor
         # a pong is stamped on arrival by the DDS thread: let it have the GIL soon (default 5 ms)
         switch, _ = sys.getswitchinterval(), sys.setswitchinterval(0.0005)
@@ -251,6 +339,7 @@ class ShowRobot:
                 self.update(now)  # may join (a new runtime) or move `base` (the clock estimate)
                 rt = self.runtime
                 due = int(math.floor((now - self.base) * self.rate))  # the last frame whose instant is past
+                t_work = time.perf_counter()
                 rt.catch_up(due + 1)  # behind (joining, or a stall): step, don't send, keep the phase
                 if self.following:
                     self.mark("caught_up")
@@ -265,6 +354,8 @@ class ShowRobot:
                 if self.following and following is not None:
                     following()  # e.g. the start-up's priority put back (animotion/cli/run.py)
                     following = None
+                if heap is not None and following is None and not heap.started:
+                    heap.start(collect=False)  # from now on no collection inside a frame's work
                 if self.following and self._join_trace:
                     self.mark("handed_over")
                     self._write_marks()
@@ -276,6 +367,8 @@ class ShowRobot:
                 if rt.frame % self.joints_every == 0:
                     self.publish_joints(frame)
                 rt.prime()  # the next step's work (a block, a rebuild) now, not in its hand-over window
+                if heap is not None:
+                    heap.idle(time.perf_counter() - t_work)
                 if now >= next_report:
                     next_report += 1.0
                     self.report()
@@ -287,6 +380,8 @@ class ShowRobot:
         finally:
             if following is not None:
                 following()
+            if heap is not None:
+                heap.stop()
             sys.setswitchinterval(switch)
             self.bus.close()  # no DDS callbacks into a process winding down
             self.motor.stop()
