@@ -148,7 +148,8 @@ def without_pyc() -> dict[str, str]:
 
 RUN_START = """\
 import sys
-from animotion.cli.common import load_program
+from animotion.cli.common import load_program, one_blas_thread
+one_blas_thread()  # as the CLI's main does, before numpy loads
 from animotion.cli.run import command
 from animotion.runtime.engine import Runtime
 from animotion.runtime.motor.process import MotorProcess
@@ -268,8 +269,19 @@ def report_scaling(n: int, repeats: int) -> None:
             assert out.count("warning[") >= k, "expected a warning per unused function"
         return best
 
-    lint(n // 10)  # warm caches
-    small, big = lint(n), lint(10 * n)
+    # with the collector's threshold `animotion lint` runs with (cli/common.py: front_end_process;
+    # this process has numpy already, where that function leaves the setting alone)
+    import gc
+
+    from animotion.cli.common import FRONT_END_GEN0
+
+    before = gc.get_threshold()
+    gc.set_threshold(FRONT_END_GEN0, *before[1:])
+    try:
+        lint(n // 10)  # warm caches
+        small, big = lint(n), lint(10 * n)
+    finally:
+        gc.set_threshold(*before)
     print(f"diagnostics in linear time: lint and print n = {n} and 10 n = {10 * n} unused functions"
           f" (best of {repeats})")
     row(f"n = {n}", small, None, None, "", unit="s")

@@ -27,6 +27,9 @@ def one_blas_thread() -> None:
 _front_end = False  # a front-end command ran in this process: `finish` may skip the teardown
 
 
+FRONT_END_GEN0 = 10_000  # a front-end process's young-generation threshold (CPython's is 700)
+
+
 def front_end_process() -> None:
     """For a front-end command (lint, compile) in its own process.
 
@@ -44,7 +47,7 @@ def front_end_process() -> None:
 
     gen0, gen1, gen2 = gc.get_threshold()
     if gen0:
-        gc.set_threshold(max(gen0, 10_000), gen1, gen2)
+        gc.set_threshold(max(gen0, FRONT_END_GEN0), gen1, gen2)
 
 
 def finish(rc: int, whole_process: bool) -> None:
