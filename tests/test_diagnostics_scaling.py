@@ -65,6 +65,6 @@ def test_a_crlf_source_shows_its_line_without_the_carriage_return():
 
 
 def test_upper_case_noqa_silences_too():
-    # noqa_codes has always read the upper-case form; the whole-file pre-check used to look for lower case only
+    # the function noqa_codes() has always read the upper-case form; the whole-file pre-check used to look for lower case only
     result = compile_source(ROBOT + "action A { }  # NOQA: W401\n", "p.act")
     assert [d for d in result.diagnostics if d.code == "W401"] == []
