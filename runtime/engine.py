@@ -202,7 +202,8 @@ class Runtime:
         self._block_c = self._block_w = None  # coarse path: the block's coefficients and weights
         self._next_block: tuple | None = None  # the block after it, computed in a quiet frame
         self._staged: tuple[int, Staged] | None = None  # (start, its evaluation in stages): the next block
-        self._block_stages = [0] * 8  # stages the last blocks' evaluations took (pacing the next one)
+        self._block_stages = [0] * 8  # stages the last blocks' evaluations took
+        self._usual_stages = 0  # their median (pacing the next one), updated as each is done
         # plans built ahead for commands that may come: (state, its behaviours' targets,
         # behaviours left, time); see _foresee
         self._foreseen: tuple | None = None
@@ -521,13 +522,14 @@ class Runtime:
         # paced to be done by its start (what is left then runs in that frame): the stages
         # left over the frames before it, the block taken to have as many as the recent ones
         # usually take (their median), or past that twice what it has had (a plan is being built)
-        expect = max(sorted(self._block_stages)[len(self._block_stages) // 2], 2 * staged.stages)
+        expect = max(self._usual_stages, 2 * staged.stages)
         left, frames = expect - staged.stages, max(1, start - n)
         pace = -(-left // frames)
         if busy and frames > 1 and -(-left // (frames - 1)) <= pace:
             return True
         if self._advance_within(staged, t0, at_least=pace):
             self._block_stages = self._block_stages[1:] + [staged.stages]
+            self._usual_stages = sorted(self._block_stages)[len(self._block_stages) // 2]
             self._next_block, self._staged = staged.result(), None
         return True
 

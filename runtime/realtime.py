@@ -92,8 +92,9 @@ class LiveHeap:
         start-up's hundred thousand objects, most of them kept: a full collection is ~70 ms)."""
         self._was_enabled = gc.isenabled()
         if collect:
-            gc.collect()
-        gc.freeze()
+            freeze_heap()
+        else:
+            gc.freeze()
         gc.disable()
         self._young = self._full = self.clock()
         self._started = True
